@@ -23,7 +23,7 @@ from ..model.model_file import Model
 # relative angle. Joints not listed (shoulders, hips, the waist) are free here.
 JOINT_LIMITS = {
     "knee": ("abs", -170.0, 15.0),  # the shank folds back behind the thigh
-    "elbow": ("abs", -170.0, 15.0),
+    "elbow": ("abs", -150.0, 15.0),  # the forearm folds no closer than ~30° to the upper arm
     "wrist": ("rest", -90.0, 90.0),
     "ankle": ("rest", -65.0, 65.0),
     "neck": ("rest", -60.0, 60.0),

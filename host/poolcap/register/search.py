@@ -13,6 +13,7 @@ from numba import njit
 
 BIG = np.int32(2**31 - 1)
 LIMIT_PX_PER_DEG = 200.0
+PRIOR_RELATIVE = True
 
 
 @njit(cache=True, nogil=True)
@@ -99,6 +100,8 @@ def prior(th, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk):
     e = 0.0
     for i in range(th.shape[0]):
         d = th[i] - pred[i]
+        if PRIOR_RELATIVE and parent[i] >= 0:
+            d -= th[parent[i]] - pred[parent[i]]
         e += lam * d * d
     for k in range(limited.shape[0]):
         m = limited[k]
@@ -349,3 +352,164 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
                         best[j] = cand[j]
         for j in range(n):
             th[j] = best[j]
+
+
+@njit(cache=True, nogil=True)
+def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, parent, joint_off, order, members,
+                     child_members, counted, root_uv, th, a_half, a_step, r_lo, r_hi, r_step, tie_lam, limited,
+                     rel_min, rel_max, out_th, out_e):
+    """A limb's first two segments searched jointly on a grid: the limb's angle (``members[0]``,
+    its subtree turning as one) within ``a_half`` of its current angle, times its main child's
+    joint angle over ``[r_lo, r_hi]`` (the child's subtree following).
+
+    One 1-D search at a time cannot find a limb whose joint is folded wrongly (a forearm doubled
+    back over the upper arm after the recovery fits the silhouette as well as a straight one, and
+    no turn of either segment alone improves it); the grid sees the whole limb's shapes. Only the
+    ``counted`` segments (the two on the grid) count: a hand or foot at a wrong joint angle would
+    favour a wrong forearm or shank that puts it right; it is re-aimed afterwards. The rest of
+    the body is the cover (its pixels count zero), the joint limits apply, the prediction does
+    not (this is what finds a limb the prediction lost) but for a tie-break (``tie_lam`` px/deg^2
+    toward the current angles: above water or inside the body many candidates fit equally, and
+    the current pose is the better guess there). The best distinct candidates go to
+    ``out_th`` (K, S) / ``out_e`` (K,), best first; ``th`` is left unchanged.
+    """
+    n = th.shape[0]
+    seg = members[0]
+    child = child_members[0]
+    J = np.zeros((n, 2))
+    J[order[0], 0] = root_uv[0]
+    J[order[0], 1] = root_uv[1]
+    _place(J, th, order, parent, joint_off)
+    render(cover, mark, pts_f, off_f, members, th, J, -1)
+    Jw = np.zeros((n, 2))
+    cand = th.copy()
+    K = out_e.shape[0]
+    ka = np.zeros(K)
+    kr = np.zeros(K)
+    for i in range(K):
+        out_e[i] = 1e300
+    na = int(2.0 * a_half / a_step) + 1
+    nr = int((r_hi - r_lo) / r_step) + 1
+    rel0 = th[child] - th[seg]
+    for ia in range(na):
+        da = -a_half + ia * a_step
+        for ir in range(nr):
+            r = r_lo + ir * r_step
+            for j in range(n):
+                cand[j] = th[j]
+            for j in range(members.shape[0]):
+                cand[members[j]] += da
+            dr = r - (cand[child] - cand[seg])
+            for j in range(child_members.shape[0]):
+                cand[child_members[j]] += dr
+            pe = prior(cand, th, 0.0, limited, parent, rel_min, rel_max, -1, -1, 0.0, 0.0)
+            pe += tie_lam * (da * da + (r - rel0) * (r - rel0))
+            tagbox[0] += 1
+            for j in range(n):
+                Jw[j, 0] = J[j, 0]
+                Jw[j, 1] = J[j, 1]
+            _place(Jw, cand, members, parent, joint_off)
+            e = 4.0 * _count(cost, mark, tagbox[0], pts_c, off_c, counted, cand, Jw) + pe
+            if e >= out_e[K - 1]:
+                continue
+            # a near neighbour of a kept candidate replaces it (if better): distinct candidates only
+            slot = -1
+            for k in range(K):
+                if out_e[k] < 1e300 and abs(ka[k] - da) <= 3.0 * a_step and abs(kr[k] - r) <= 3.0 * r_step:
+                    slot = k
+                    break
+            if slot >= 0:
+                if e >= out_e[slot]:
+                    continue
+            else:
+                slot = K - 1
+            out_e[slot] = e
+            ka[slot] = da
+            kr[slot] = r
+            for j in range(n):
+                out_th[slot, j] = cand[j]
+            # keep best first (one bubble pass moves the new entry into place)
+            k = slot
+            while k > 0 and out_e[k] < out_e[k - 1]:
+                te = out_e[k]; out_e[k] = out_e[k - 1]; out_e[k - 1] = te
+                te = ka[k]; ka[k] = ka[k - 1]; ka[k - 1] = te
+                te = kr[k]; kr[k] = kr[k - 1]; kr[k - 1] = te
+                for j in range(n):
+                    te = out_th[k, j]; out_th[k, j] = out_th[k - 1, j]; out_th[k - 1, j] = te
+                k -= 1
+    render(cover, mark, pts_f, off_f, members, th, J, +1)
+
+
+@njit(cache=True, nogil=True)
+def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, root_uv, th, pred, steps_px,
+                steps_deg, lam, limited, rel_min, rel_max, w0, w1, wrest, wk):
+    """The body's core — the root joint's position and the angles of ``core`` (hip, trunk, head) —
+    by a pattern search counting the core's own points only; in place.
+
+    The limbs are the cover (``mark`` holds ``BIG`` where they are; their pixels count zero) and
+    follow their joints. Counting the whole body here, as the translation of :func:`search_root`
+    does, lets a misplaced arm or leg tilt the trunk and shift the hip to put itself right; the
+    core measured on its own outline does not wander with them. Moves: each parameter alone, and
+    the core turning as one about the root joint (the waist is stiff).
+    """
+    n = th.shape[0]
+    nc = core.shape[0]
+    J = np.zeros((n, 2))
+    cand = th.copy()
+    nd = 3 + nc  # u, v, each core angle, all core angles together
+    best_u = root_uv[0]
+    best_v = root_uv[1]
+
+    def_e = 0.0
+    for si in range(steps_px.shape[0]):
+        sp = steps_px[si]
+        sd = steps_deg[si]
+        for it in range(8):
+            J[order[0], 0] = best_u
+            J[order[0], 1] = best_v
+            _place(J, th, order, parent, joint_off)
+            tagbox[0] += 1
+            e0 = _count(cost, mark, tagbox[0], pts, off, core, th, J) + prior(th, pred, lam, limited, parent, rel_min,
+                                                                                rel_max, w0, w1, wrest, wk)
+            def_e = e0
+            bd = -1
+            bs = 0.0
+            for d in range(nd):
+                for sgn in range(2):
+                    s = 1.0 if sgn == 0 else -1.0
+                    cu = best_u
+                    cv = best_v
+                    for j in range(n):
+                        cand[j] = th[j]
+                    if d == 0:
+                        cu += s * sp
+                    elif d == 1:
+                        cv += s * sp
+                    elif d < 2 + nc:
+                        cand[core[d - 2]] += s * sd
+                    else:
+                        for j in range(nc):
+                            cand[core[j]] += s * sd
+                    J[order[0], 0] = cu
+                    J[order[0], 1] = cv
+                    _place(J, cand, order, parent, joint_off)
+                    tagbox[0] += 1
+                    e = _count(cost, mark, tagbox[0], pts, off, core, cand, J) + prior(cand, pred, lam, limited, parent,
+                                                                                        rel_min, rel_max, w0, w1, wrest, wk)
+                    if e < def_e - 1e-9:
+                        def_e = e
+                        bd = d
+                        bs = s
+            if bd < 0:
+                break
+            if bd == 0:
+                best_u += bs * sp
+            elif bd == 1:
+                best_v += bs * sp
+            elif bd < 2 + nc:
+                th[core[bd - 2]] += bs * sd
+            else:
+                for j in range(nc):
+                    th[core[j]] += bs * sd
+    root_uv[0] = best_u
+    root_uv[1] = best_v

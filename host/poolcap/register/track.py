@@ -64,7 +64,14 @@ class TrackParams:
     recover_backoff: int = 4  # frames before a limb whose re-search found nothing is tried again
     recover_min_fit: float = 0.8  # ... and only if most of the limb's under-water points are on the silhouette
     recover_child_range_deg: float = 90.0  # a re-searched limb's distal segments are re-aimed within this range
-    recover_reentry_frames: int = 4  # ... if they were above water this many frames ago or less
+    core_refine: bool = True  # the core (root, hip, trunk, head) refined on its own outline, limbs as cover
+    core_steps: tuple = ((2.0, 2.0), (1.0, 1.0), (0.5, 0.5), (0.25, 0.25))  # (px, deg) per stage
+    recover_blob_share: float = 0.01  # an unexplained blob this share of the model's points makes the limbs near it suspect
+    recover_grid_step_deg: float = 4.0  # a lost limb's grid: its angle at this step, its main child's joint at twice it
+    recover_tie_px_per_deg2: float = 0.002  # the grid's tie-break toward the current angles
+    recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
+    recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
+    recover_velocity_reset_deg: float = 10.0  # a segment re-placed this far starts the next frame at rest
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrackParams":
@@ -117,8 +124,14 @@ class Tracker:
         self._all = rig.order.astype(np.int64)
         self._frames = 0  # frames fitted, for the re-search back-off
         self._retry_at = np.zeros(rig.n, int)
-        self._above_at = np.full(rig.n, -10**6)  # the last frame each segment was above water
         self._prox_children = np.array(rig.root_proximal_children, np.int64)
+        # a limb's first segment: its parent is not a limb segment (upper arms, thighs)
+        self._limb_tops = [int(s) for s in rig.limbs if int(rig.parent[s]) not in rig.limbs]
+        self._velocity_reset = np.zeros(rig.n, bool)
+        limbset = set(rig.limbs)
+        self._core = np.array([int(s) for s in rig.order if int(s) not in limbset], np.int64)
+        self._limbs_all = np.array([int(s) for s in rig.order if int(s) in limbset], np.int64)
+        self._pre_recover = np.zeros(rig.n)
 
     # ---- state ----------------------------------------------------------------------------------
     def reset(self, root_uv, theta) -> None:
@@ -165,10 +178,23 @@ class Tracker:
                       rig.parent, rig.joint_off, rig.distal_local, rig.order, rig.main_child,
                       self._prox_children, root_uv, theta, pred, steps, joint_steps, not fine_only,
                       *self._prior_args())
+        if self.p.core_refine and len(self._core):
+            self._core_search(cost, root_uv, theta, pred, fine_only)
+            self._clear_cover()
         J = self.joints(root_uv, theta)
         S.render(self.cover, self.mark, rig.pts, rig.off, self._all, theta, J, 1)
         for seg in rig.order[1:]:
             self._segment(cost, root_uv, theta, pred, int(seg), float(rng[seg]), fine_only)
+
+    def _core_search(self, cost, root_uv, theta, pred, fine_only):
+        rig, p = self.rig, self.p
+        self._clear_cover()
+        J = self.joints(root_uv, theta)
+        S.render(self.cover, self.mark, rig.pts, rig.off, self._limbs_all, theta, J, 1)
+        steps = p.core_steps[-2:] if fine_only else p.core_steps
+        S.search_core(cost, self.mark, self.tag, rig.pts_half, rig.off_half, rig.parent, rig.joint_off, rig.order,
+                      self._core, root_uv, theta, pred, np.array([s[0] for s in steps], float),
+                      np.array([s[1] for s in steps], float), *self._prior_args())
 
     def _segment(self, cost, root_uv, theta, pred, seg, half_range, fine_only, lam=None):
         rig = self.rig
@@ -235,66 +261,136 @@ class Tracker:
             st = self._last_front  # the last stats() call was at the final pose
         else:
             st = self.stats(sil, valid, root_uv, theta)
-        self._above_at[st[:, 1] < p.above_water_below * np.maximum(st[:, 0], 1)] = self._frames
         e = self.objective(cost, root_uv, theta) + float(sil[valid].sum())
         return PoseResult(root_uv, theta, e, st, refits)
 
     def _recover(self, sil, valid, cost, root_uv, theta, st):
-        """Re-search lost segments over the full circle.
+        """Re-search lost segments.
 
         A segment is suspect when it fits badly, hides inside the rest of the body, or is above the
-        surface at this pose (a limb re-entering the water); it is re-searched only when some of the silhouette is left unexplained (a
-        lost limb's pixels), and the new angle is kept only if eq. 7 drops.
+        surface at this pose (a limb re-entering the water); a limb is suspect too when a blob of
+        the silhouette that no segment explains lies within its reach (a forearm folded back over
+        its upper arm fits where it is, so only the pixels it left behind show the loss). Suspects
+        are searched only when some of the silhouette is unexplained, a segment with a child
+        jointly with it on a grid (:func:`.search.search_limb_grid`), a hand or foot over the full
+        circle; the new pose is kept only if eq. 7 drops and the limb lands on silhouette.
         """
         rig, p = self.rig, self.p
         uw = st[:, 1] / np.maximum(st[:, 0], 1)
         fitq = st[:, 2] / np.maximum(st[:, 1], 1)
         expo = st[:, 3] / np.maximum(st[:, 1], 1)
-        # above water by this pose may mean lost: a limb re-entering the water is searched too
-        suspect = [int(s) for s in rig.limbs if (uw[s] < p.above_water_below
-                   or fitq[s] < p.refit_below or expo[s] < p.occluded_below) and self._frames >= self._retry_at[s]]
-        if not suspect:
-            return theta, st, 0
-        unexplained = np.count_nonzero(sil & valid & (self._last_bits == 0))
+        lost = sil & valid & (self._last_bits == 0)
+        unexplained = np.count_nonzero(lost)
         if unexplained < p.unexplained_share * max(np.count_nonzero(sil & valid), 1):
+            return theta, st, 0
+        ready = self._frames >= self._retry_at
+        suspect = {int(s) for s in rig.limbs if ready[s] and (uw[s] < p.above_water_below
+                   or fitq[s] < p.refit_below or expo[s] < p.occluded_below)}
+        suspect |= {s for s in self._limbs_near_blobs(lost, root_uv, theta) if ready[s]}
+        if not suspect:
             return theta, st, 0
         e_best = self.objective(cost, root_uv, theta)
         kept = 0
-        for seg in suspect:
-            trial = theta.copy()
-            J = self.joints(root_uv, trial)
-            self._clear_cover()
-            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, trial, J, 1)
-            # no pull to the prediction here (the prediction is what was lost); instead the limb
-            # must land on silhouette: most of its under-water points on it, not on specks
-            self._segment(cost, root_uv, trial, trial.copy(), seg, 180.0, False,
-                          lam=p.prior_px_per_deg2 * p.recover_prior_share)
+        lam = p.prior_px_per_deg2 * p.recover_prior_share
+        for seg in [int(s) for s in rig.limbs if s in suspect]:
             sub = rig.subtrees[seg]
-            # the limb's distal segments were lost with it (above water nothing held their joint
-            # angles): each is re-aimed too, within its joint's range, parents first
-            for m in sub[1:]:
-                if self._frames - self._above_at[m] > p.recover_reentry_frames:
-                    continue  # it was under water all along: it was tracked, not lost
-                self._segment(cost, root_uv, trial, trial.copy(), int(m), p.recover_child_range_deg, False,
-                              lam=p.prior_px_per_deg2 * p.recover_prior_share)
-            e = self.objective(cost, root_uv, trial)
             n_pts = sum(rig.off[m + 1] - rig.off[m] for m in sub)
-            if e < e_best - max(p.recover_gain_px, p.recover_gain_share * n_pts):
-                st_t = self.stats(sil, valid, root_uv, trial, internal=True)
-                uw_pts = st_t[sub, 1].sum()
-                if uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts:
-                    theta, e_best = trial, e
-                    kept += 1
-                    continue
-            # nothing better: a limb above water or hidden stays so for a while; try again later
-            self._retry_at[seg] = self._frames + p.recover_backoff
+            found = False
+            for trial in self._limb_candidates(cost, root_uv, theta, seg, lam):
+                e = self.objective(cost, root_uv, trial)
+                if e < e_best - max(p.recover_gain_px, p.recover_gain_share * n_pts):
+                    st_t = self.stats(sil, valid, root_uv, trial, internal=True)
+                    uw_pts = st_t[sub, 1].sum()
+                    if uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts:
+                        theta, e_best, found = trial, e, True
+            if found:
+                kept += 1
+                moved = np.abs(theta - self._pre_recover) > p.recover_velocity_reset_deg
+                self._velocity_reset |= moved
+            else:
+                # nothing better: a limb above water or hidden stays so for a while; try again later
+                self._retry_at[seg] = self._frames + p.recover_backoff
         if kept:
             st = self.stats(sil, valid, root_uv, theta, internal=True)
         return theta, st, kept
 
+    def _limbs_near_blobs(self, lost, root_uv, theta) -> set[int]:
+        """Limbs (their first segment) within whose reach an unexplained blob of silhouette lies."""
+        import cv2
+
+        rig, p = self.rig, self.p
+        n, _, stats, cents = cv2.connectedComponentsWithStats(lost.view(np.uint8), connectivity=8)
+        min_px = p.recover_blob_share * rig.off[-1]
+        blobs = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
+        if not blobs:
+            return set()
+        J = self.joints(root_uv, theta)
+        out = set()
+        for s in self._limb_tops:
+            reach = rig.length_px[rig.subtrees[s]].sum()
+            for b in blobs:
+                x, y, w, h = stats[b, :4]
+                # the blob's nearest point to the joint (its box) within the limb's reach
+                du = max(x - J[s, 0], 0.0, J[s, 0] - (x + w))
+                dv = max(y - J[s, 1], 0.0, J[s, 1] - (y + h))
+                if np.hypot(du, dv) <= reach:
+                    out.add(int(s))
+                    break
+        return out
+
+    def _limb_candidates(self, cost, root_uv, theta, seg, lam):
+        """Poses that re-place the limb from ``seg`` down, each refined by the 1-D searches."""
+        rig, p = self.rig, self.p
+        self._pre_recover = theta.copy()
+        child = int(rig.main_child[seg])
+        raw = []
+        if child >= 0:
+            k = np.nonzero(rig.limited == child)[0]
+            rel = theta[child] - theta[seg]
+            r_lo, r_hi = (rig.rel_min[k[0]], rig.rel_max[k[0]]) if len(k) else (rel - 90.0, rel + 90.0)
+            out_th = np.zeros((p.recover_candidates, rig.n))
+            out_e = np.zeros(p.recover_candidates)
+            J = self.joints(root_uv, theta)
+            self._clear_cover()
+            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, theta, J, 1)
+            self._check_tags()
+            S.search_limb_grid(cost, self.cover, self.mark, self.tag, rig.pts_coarse, rig.off_coarse, rig.pts,
+                               rig.off, rig.parent, rig.joint_off, rig.order, rig.subtrees[seg], rig.subtrees[child],
+                               np.array([seg, child], np.int64),
+                               np.asarray(root_uv, float), theta, 180.0, p.recover_grid_step_deg, r_lo, r_hi,
+                               p.recover_grid_step_deg * 2.0, p.recover_tie_px_per_deg2, rig.limited, rig.rel_min, rig.rel_max, out_th, out_e)
+            # the current pose competes too: often only the hand or foot was lost
+            raw = [theta.copy()] + [out_th[i].copy() for i in range(len(out_e)) if out_e[i] < 1e299]
+        else:
+            raw = [theta.copy()]
+        for trial in raw:
+            J = self.joints(root_uv, trial)
+            self._clear_cover()
+            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, trial, J, 1)
+            # no pull to the prediction here (the prediction is what was lost)
+            first = True
+            for m in rig.subtrees[seg]:
+                if child < 0 and first:
+                    rng = 180.0  # a hand or foot alone: the full circle
+                elif first or m == child:
+                    rng = p.recover_refine_deg
+                else:
+                    # deeper segments were not on the grid: re-aimed within their joint's range
+                    rng = p.recover_child_range_deg
+                self._segment(cost, root_uv, trial, trial.copy(), int(m), rng, False, lam=lam)
+                first = False
+            yield trial
+
     def step(self, sil: np.ndarray, valid: np.ndarray) -> PoseResult:
         root_uv, theta, omega = self.predict()
+        self._velocity_reset[:] = False
         res = self.fit(sil, valid, root_uv, theta, omega=omega)
+        if self._velocity_reset.any():
+            # a re-placed limb: the jump is no motion, so the next prediction starts it at rest
+            r_prev, t_prev = self.history[-1]
+            t_prev = t_prev.copy()
+            t_prev[self._velocity_reset] = res.theta[self._velocity_reset]
+            self.history[-1] = (r_prev, t_prev)
         self.history.append((res.root_uv, res.theta))
         if len(self.history) > 3:
             self.history.pop(0)
