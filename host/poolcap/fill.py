@@ -24,6 +24,13 @@ class Filled:
     missing: np.ndarray  # (F, S) bool: no measured frame near enough to fill from
 
 
+# Below this confidence (register: fit x under-water share x exposure) a measured angle is filled
+# like a flagged one: a foot skimming the surface where the segmentation lost it fits half on
+# background (confidence ~0.3) and its angle is the prior's guess. Measured on the rendered scenes
+# (make bench-register): front crawl feet 11.1° / 5.4° -> 2.4° / 2.7° RMSE, nothing else worse.
+MIN_CONFIDENCE = 0.5
+
+
 def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = False,
                 max_gap: int | None = None) -> Filled:
     """Fill the flagged frames of every column of ``theta`` (F, S) from the others.

@@ -3,7 +3,7 @@ motion the later stages read.
 
 Parameters (section ``[fill]``): ``p`` (0.8), ``smooth_measured`` (false), ``max_gap_s``
 (longest gap filled, default 2 s), ``min_confidence`` (segments below it count as not measured,
-default 0), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
+default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off).
 
 Outputs: ``motion.npz`` (the track the kinematics stage reads: ``segment_names``, ``sequence``, ``timestamp_ns``, ``theta_deg``
@@ -23,7 +23,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import fill_angles, outliers
+    from .fill import MIN_CONFIDENCE, fill_angles, outliers
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -37,7 +37,7 @@ def run(ctx) -> None:
     ts = src["timestamp_ns"]
     fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 1.0
     max_gap = int(round(float(ctx.params.get("max_gap_s", 2.0)) * fps))
-    flagged = src["above_water"] | src["occluded"] | (src["confidence"] < float(ctx.params.get("min_confidence", 0.0)))
+    flagged = src["above_water"] | src["occluded"] | (src["confidence"] < float(ctx.params.get("min_confidence", MIN_CONFIDENCE)))
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))

@@ -8,8 +8,7 @@ the segment is under water and not hidden.
 
 The bounds below are the DESIGN targets where the tracker meets them; where it does not yet,
 they guard the present accuracy with a margin (the target is named beside it) so that a
-regression fails. The margin is wide because the tracker is sensitive: a small change of the
-rendering (a few bubbles more) can lose a limb for a stretch of frames.
+regression fails.
 ``make bench-register`` prints the full tables.
 """
 
@@ -21,18 +20,19 @@ from poolcap.register.evaluate import count_swaps, segment_table
 from poolcap.register.pipeline import register_sequence
 from poolcap.register.scenes import segmented_scene
 
-# segment: RMSE bound (deg). "target" = the DESIGN target itself; otherwise a guard, target after #.
+# segment: RMSE bound (deg). Where the tracker meets the DESIGN target the bound is the target;
+# where it does not yet, the bound guards the present accuracy with a margin (target after #).
 BOUNDS = {
-    "front_crawl": {"hip": 5.0, "trunk": 5.0, "head": 8.0, "thigh_r": 7.0,  # target 2 / 2 / 6 / 2
-                    "shank_r": 3.0, "shank_l": 3.0, "foot_r": 15.0, "foot_l": 15.0,  # target 2 / 2 / 4 / 4
-                    "upper_arm_l": 15.0, "forearm_l": 45.0, "hand_l": 30.0,  # target 2 / 2 / 6
-                    # target 2 / 2 / 6: the near hand is still lost for a while as it leaves the
-                    # water and after it re-enters
-                    "upper_arm_r": 10.0, "forearm_r": 15.0, "hand_r": 60.0},
-    "butterfly": {"hip": 4.5, "trunk": 3.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 5.0,  # target 2 / 2 / 6 / 2 / 2 / 4
-                  "upper_arm": 5.0, "forearm": 6.0, "hand": 15.0},  # target 2 / 2 / 6
-    "running": {"hip": 3.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,  # hip: target 2
-                "foot_r": 4.0, "foot_l": 5.0},  # target 4
+    "front_crawl": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh_r": 2.0,  # hip: target 2
+                    "shank_r": 2.0, "shank_l": 2.0, "foot_r": 4.0, "foot_l": 4.0,
+                    # target 2 / 2 / 6: the arms are still lost for a few frames as they leave
+                    # the water and after they re-enter
+                    "upper_arm_l": 6.5, "forearm_l": 3.5, "hand_l": 6.0,
+                    "upper_arm_r": 5.0, "forearm_r": 6.5, "hand_r": 7.5},
+    "butterfly": {"hip": 3.0, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
+                  "upper_arm": 2.5, "forearm": 5.0, "hand": 8.0},  # target 2 / 2 / 6
+    "running": {"hip": 2.5, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,  # hip: target 2
+                "foot_r": 4.0, "foot_l": 5.5},  # foot_l: target 4
 }
 
 
@@ -59,13 +59,12 @@ def test_accuracy_and_no_swaps(scenes, name):
     bad = {n: round(rows[n]["rmse"], 2) for n, b in BOUNDS[name].items() if not rows[n]["rmse"] <= b}
     assert not bad, f"RMSE over bound: {bad}"
     assert count_swaps(est, sc.angles, sc.names, mask) == 0
-    # ICC(3,1) >= 0.95 where the range of motion exceeds 10°, for the limbs that are tracked
-    # (not yet: the front crawl's near thigh, ICC ~0.85 — target 0.95)
-    icc_checked = ("thigh", "shank", "shank_r", "shank_l", "thigh_l", "upper_arm", "forearm") + \
-        (("thigh_r",) if name != "front_crawl" else ())
-    for n in icc_checked:
-        if n in rows and rows[n]["rom"] > 10 and rows[n]["frames"]:
-            assert rows[n]["icc"] >= 0.95, (n, rows[n])
+    # ICC(3,1) >= 0.95 wherever the range of motion exceeds 10° (the DESIGN target)
+    # (not yet: the butterfly's hip, ICC ~0.946 over its 16° — guarded at 0.90)
+    floor = {"hip": 0.90} if name == "butterfly" else {}
+    low = {n: round(r["icc"], 3) for n, r in rows.items()
+           if r["rom"] > 10 and r["frames"] and not r["icc"] >= floor.get(n, 0.95)}
+    assert not low, f"ICC below 0.95: {low}"
     # flags: what the truth calls above water is mostly flagged (and then filled)
     aw = sc.above_water & np.isfinite(reg.theta)
     if aw.sum() > 20:

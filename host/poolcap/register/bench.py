@@ -61,11 +61,11 @@ def clicked_model(scene, k: int):
 def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
-    from ..fill import fill_angles, outliers
+    from ..fill import MIN_CONFIDENCE, fill_angles, outliers
     from ..sides import identify
 
     prof = body.profile(scene.profile)
-    flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta)
+    flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta) | (reg.confidence < MIN_CONFIDENCE)
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)

@@ -128,6 +128,11 @@ class Tracker:
         # a limb's first segment: its parent is not a limb segment (upper arms, thighs)
         self._limb_tops = [int(s) for s in rig.limbs if int(rig.parent[s]) not in rig.limbs]
         self._velocity_reset = np.zeros(rig.n, bool)
+        import cv2
+
+        widths = [(rig.off[m + 1] - rig.off[m]) / max(rig.length_px[m], 1.0) for m in rig.limbs]
+        k = max(3, int(round(0.6 * min(widths, default=5.0))) | 1)
+        self._blob_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         limbset = set(rig.limbs)
         self._core = np.array([int(s) for s in rig.order if int(s) not in limbset], np.int64)
         self._limbs_all = np.array([int(s) for s in rig.order if int(s) in limbset], np.int64)
@@ -267,8 +272,7 @@ class Tracker:
     def _recover(self, sil, valid, cost, root_uv, theta, st):
         """Re-search lost segments.
 
-        A segment is suspect when it fits badly, hides inside the rest of the body, or is above the
-        surface at this pose (a limb re-entering the water); a limb is suspect too when a blob of
+        A segment is suspect when its under-water, exposed points fit badly; a limb is suspect when a blob of
         the silhouette that no segment explains lies within its reach (a forearm folded back over
         its upper arm fits where it is, so only the pixels it left behind show the loss). Suspects
         are searched only when some of the silhouette is unexplained, a segment with a child
@@ -284,8 +288,10 @@ class Tracker:
         if unexplained < p.unexplained_share * max(np.count_nonzero(sil & valid), 1):
             return theta, st, 0
         ready = self._frames >= self._retry_at
-        suspect = {int(s) for s in rig.limbs if ready[s] and (uw[s] < p.above_water_below
-                   or fitq[s] < p.refit_below or expo[s] < p.occluded_below)}
+        # above water or hidden alone is no reason (nothing better can be found there, and the far
+        # arm is hidden half the time): a limb re-entering the water leaves a blob
+        suspect = {int(s) for s in rig.limbs if ready[s] and uw[s] >= p.above_water_below
+                   and expo[s] >= p.occluded_below and fitq[s] < p.refit_below}
         suspect |= {s for s in self._limbs_near_blobs(lost, root_uv, theta) if ready[s]}
         if not suspect:
             return theta, st, 0
@@ -319,7 +325,16 @@ class Tracker:
         import cv2
 
         rig, p = self.rig, self.p
-        n, _, stats, cents = cv2.connectedComponentsWithStats(lost.view(np.uint8), connectivity=8)
+        # a lost limb leaves a blob as thick as a limb; the thin slivers along the body's outline
+        # (its shape never matches the silhouette to the pixel) are no reason to search
+        x0, y0, w0, h0 = cv2.boundingRect(lost.view(np.uint8))  # the work is in the body's box only
+        if w0 == 0:
+            return set()
+        roi = np.ascontiguousarray(lost[y0:y0 + h0, x0:x0 + w0]).view(np.uint8)
+        thick = cv2.morphologyEx(roi, cv2.MORPH_OPEN, self._blob_kernel)
+        n, _, stats, _ = cv2.connectedComponentsWithStats(thick, connectivity=8, ltype=cv2.CV_32S)
+        stats[:, 0] += x0
+        stats[:, 1] += y0
         min_px = p.recover_blob_share * rig.off[-1]
         blobs = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
         if not blobs:
