@@ -1,6 +1,8 @@
 # Sync (issue 5): poolcap-syncd on the device, `poolcap sync` on the laptop.
 #   make bench-sync — a 200 MB session pulled by `poolcap sync` vs plain curl from the same
-#                     poolcap-syncd on loopback, same run; SYNC_BENCH_MB sets the size
+#                     poolcap-syncd on loopback, same run (9 alternating runs per side, ~30 s);
+#                     prints each part alone (network, SHA-256, write, fsync) and curl + fsync for
+#                     context; SYNC_BENCH_MB sets the size
 # The tests are pytest suites (tests/test_sync_*.py, host/tests/test_sync*.py) and GoogleTests
 # (firmware/syncd/tests), run by `make test`.
 SYNC_BENCH_MB ?= 200

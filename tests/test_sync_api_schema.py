@@ -60,9 +60,9 @@ def test_every_operation_conforms(case, live_device):
 @negative.parametrize()
 @EXAMPLES
 def test_invalid_requests_are_rejected_as_documented(case, live_device):
-    # cpp-httplib answers a malformed Range 416 before any handler runs, so it would hide the
-    # 400 for a bad name that this run is about; Range is covered by the positive run and by
-    # test_sync_security.py.
+    # cpp-httplib answers a malformed Range 416 before any route runs (after the token check,
+    # see firmware/syncd/README.md), so it would hide the 400 for a bad name that this run is
+    # about; Range is covered by the positive run and by test_sync_security.py.
     if case.headers:
         case.headers.pop("Range", None)
     _call(case, live_device)

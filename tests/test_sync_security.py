@@ -3,6 +3,7 @@ symlink, send huge requests or hold every connection."""
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import time
@@ -29,8 +30,6 @@ def device(tmp_path_factory, build_dir):
     # A session whose raw stream is a symlink out of the store, listed in its manifest as if real.
     evil = write_session(d.store, "20261212T110000Z-bbbbb2", frames=10, seed=2)
     (evil / "raw.v4l2rec").symlink_to(outside / "secret.txt")
-    import json
-
     m = json.loads((evil / "manifest.json").read_text())
     m["files"].append({"path": "raw.v4l2rec", "size": 36, "sha256": "0" * 64})
     (evil / "manifest.json").write_text(json.dumps(m))
@@ -43,16 +42,22 @@ def device(tmp_path_factory, build_dir):
         yield d
 
 
-def raw_get(device: Syncd, target: str, token: str | None) -> tuple[int, bytes]:
+def raw_get(device: Syncd, target: str, token: str | None, extra: str = "") -> tuple[int, bytes]:
     """A request sent byte for byte as written (httpx would normalise the path)."""
+    status, _, body = raw_exchange(device, target, token, extra)
+    return status, body
+
+
+def raw_exchange(device: Syncd, target: str, token: str | None, extra: str = "") -> tuple[int, bytes, bytes]:
+    """Status, header block and body of a GET sent as written; ``extra`` holds more header lines."""
     with socket.create_connection(("127.0.0.1", device.port), timeout=5) as s:
         auth = f"Authorization: Bearer {token}\r\n" if token else ""
-        s.sendall(f"GET {target} HTTP/1.1\r\nHost: x\r\n{auth}Connection: close\r\n\r\n".encode())
+        s.sendall(f"GET {target} HTTP/1.1\r\nHost: x\r\n{auth}{extra}Connection: close\r\n\r\n".encode())
         data = b""
         while chunk := s.recv(65536):
             data += chunk
     head, _, body = data.partition(b"\r\n\r\n")
-    return int(head.split()[1]), body
+    return int(head.split()[1]), head, body
 
 
 ROUTES = ["/v1/status", "/v1/sessions", f"/v1/sessions/{NAME}", f"/v1/sessions/{NAME}/manifest",
@@ -72,6 +77,27 @@ def test_without_the_right_token_there_is_401_and_no_data(device, token):
     r = httpx.post(f"{device.url}/v1/sessions/{NAME}/ack", json={"manifest_sha256": "0" * 64},
                    headers={"Authorization": f"Bearer {token}"} if token else {})
     assert r.status_code == 401 and not (device.session / ".acked").exists()
+
+
+@pytest.mark.parametrize("token", [None, "wrong"])
+@pytest.mark.parametrize("rng", ["items=0-1", "bytes=5-2", "bytes=abc", "bytes=99999999999999999999-",
+                                 "bytes=0-1,5-6", "bytes=0-9", "bytes=-10"])
+def test_the_token_is_checked_before_any_range_handling(device, token, rng):
+    # cpp-httplib rejects a Range it cannot parse before any route runs; without the token that
+    # must still be the 401 (nothing about the file, not even that it exists), with the whole JSON
+    # error and no Content-Range: the range applies to nothing.
+    for route in ROUTES:
+        status, head, body = raw_exchange(device, route, token, f"Range: {rng}\r\n")
+        assert status == 401, (route, rng, status, body[:100])
+        assert b"www-authenticate: bearer" in head.lower() and b"content-range" not in head.lower()
+        assert json.loads(body)["error"] == "unauthorized", (route, rng)
+
+
+def test_a_malformed_range_with_the_token_gets_416_and_no_data(device):
+    for rng in ["items=0-1", "bytes=5-2", "bytes=abc"]:
+        status, _, body = raw_exchange(device, f"/v1/sessions/{NAME}/files/raw.v4l2rec", device.token,
+                                       f"Range: {rng}\r\n")
+        assert status == 416 and body == b"", rng
 
 
 def test_client_says_clearly_that_the_token_is_wrong(device):

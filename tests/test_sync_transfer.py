@@ -17,7 +17,7 @@ import pytest
 from poolcap.library import Library
 from poolcap.sync import DeviceClient, sync_once
 from poolcap.sync.testing import FaultPlan, FaultProxy, Syncd, write_session
-from poolcap.sync.transfer import RetryPolicy
+from poolcap.sync.transfer import LibraryWriteError, RetryPolicy
 
 FAST_RETRY = RetryPolicy(attempts=20, backoff_s=0.05, max_backoff_s=0.5)
 
@@ -237,3 +237,30 @@ def test_no_deletion_when_space_suffices(tmp_path, device):
         assert sync_once(c, Library(tmp_path / "lib")).acknowledged == [s.name]
     time.sleep(1.5)  # retention runs every second in the test configuration
     assert s.is_dir() and (s / "manifest.json").is_file()
+
+
+def test_a_full_laptop_disk_stops_clearly_keeps_what_arrived_and_resumes_once_freed(tmp_path, device):
+    s = write_session(device.store, "20261212T100000Z-aaaaa1", raw_bytes=9 << 20, seed=40)
+    device.start()
+    disk = tmp_path / "laptop"
+    disk.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16m,mode=0755", "tmpfs", str(disk)], check=True)
+    try:
+        filler = disk / "filler"
+        filler.write_bytes(b"\0" * (10 << 20))  # leaves about 6 MiB: not enough for the session
+        lib = Library(disk / "lib")
+        with DeviceClient(device.url, device.token) as c:
+            with pytest.raises(LibraryWriteError, match=r"No space left on device.*--library DIR.*resumes it"):
+                sync_once(c, lib)
+            assert not c.sessions()[0]["acknowledged"] and not lib.has(s.name)
+            part = lib.root / ".partial" / s.name / "raw.v4l2rec.part"
+            kept = part.read_bytes()
+            assert len(kept) > 1 << 20
+            assert kept == (s / "raw.v4l2rec").read_bytes()[:len(kept)]  # exactly the device's bytes
+            filler.unlink()
+            r = sync_once(c, lib)
+        assert r.new == [s.name] and r.acknowledged == [s.name] and r.resumed == 1
+        assert r.bytes_received < (s / "raw.v4l2rec").stat().st_size  # resumed, not sent again
+        assert_identical(s, lib.session_dir(s.name))
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)

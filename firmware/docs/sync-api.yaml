@@ -9,7 +9,8 @@ info:
       recording does not exist for this API.
     * Every request needs `Authorization: Bearer <token>`, the device's sync token
       (`<state-dir>/sync-token`, 64 hex digits; `poolcapctl pair` shows it). A missing or wrong
-      token gets 401 and nothing else; the token is compared in constant time.
+      token gets 401 and nothing else, whatever else the request holds (a malformed `Range`
+      included); the token is compared in constant time.
     * Optional TLS (`tls = yes`): a self-signed certificate made at first start; the laptop pins
       its SHA-256 fingerprint (`poolcap-syncd --print-fingerprint`) at pairing.
     * Session names are `YYYYmmddTHHMMSSZ-xxxxxx`; file paths are those listed in the manifest

@@ -72,6 +72,9 @@ bool SyncServer::bind(std::string& error) {
   http_->set_write_timeout(opts_.write_timeout_s, 0);
   http_->set_keep_alive_timeout(opts_.keep_alive_s);
   http_->set_keep_alive_max_count(1000);
+  // Small answers (listing, manifest, ack) leave as two writes, headers then body; with Nagle
+  // the body waits for the client's delayed ACK of the headers: 40 ms per request.
+  http_->set_tcp_nodelay(true);
   install_routes();
   if (opts_.port == 0) {
     port_ = http_->bind_to_any_port(opts_.listen.c_str());
@@ -105,14 +108,7 @@ void SyncServer::install_routes() {
         [this](const Request& q, Response& r) { handle_file(q, r); });
   h.Post(R"(/v1/sessions/([^/]+)/ack)", [this](const Request& q, Response& r) { handle_ack(q, r); });
 
-  // Every error leaves as JSON with a code and a sentence, unless a handler already wrote one.
-  h.set_error_handler([](const Request&, Response& r) {
-    if (!r.body.empty() || r.status == 416) return;
-    if (r.status == 404) send_error(r, 404, "not_found", "no such resource in the sync API (v1)");
-    else if (r.status == 413) send_error(r, 413, "too_large", "request body too large");
-    else if (r.status == 414) send_error(r, 414, "uri_too_long", "request URI too long");
-    else if (r.status == 400) send_error(r, 400, "bad_request", "malformed request");
-  });
+  h.set_error_handler([this](const Request& q, Response& r) { on_error(q, r); });
   h.set_logger([](const Request& q, const Response& r) {
     if (r.status >= 400 || q.method == "POST")
       std::cerr << q.remote_addr << " " << q.method << " " << q.path << " " << r.status << "\n";
@@ -127,15 +123,37 @@ httplib::Server::HandlerResponse SyncServer::pre_route(const Request& req, Respo
     send_error(res, 503, "busy", "too many connections; retry in a moment");
     return httplib::Server::HandlerResponse::Handled;
   }
-  if (!token_.check_authorization(req.get_header_value("Authorization"))) {
-    res.set_header("WWW-Authenticate", "Bearer realm=\"poolcap\"");
-    send_error(res, 401, "unauthorized",
-               req.has_header("Authorization")
-                   ? "wrong sync token: pair again (poolcapctl pair on the device shows the token)"
-                   : "missing sync token: pair first (poolcapctl pair on the device shows it)");
-    return httplib::Server::HandlerResponse::Handled;
-  }
+  if (!authorized(req, res)) return httplib::Server::HandlerResponse::Handled;
   return httplib::Server::HandlerResponse::Unhandled;
+}
+
+bool SyncServer::authorized(const Request& req, Response& res) {
+  if (token_.check_authorization(req.get_header_value("Authorization"))) return true;
+  res.set_header("WWW-Authenticate", "Bearer realm=\"poolcap\"");
+  send_error(res, 401, "unauthorized",
+             req.has_header("Authorization")
+                 ? "wrong sync token: pair again (poolcapctl pair on the device shows the token)"
+                 : "missing sync token: pair first (poolcapctl pair on the device shows it)");
+  return false;
+}
+
+// Every error leaves as JSON with a code and a sentence, unless a handler already wrote one.
+void SyncServer::on_error(const Request& req, Response& res) {
+  // Whatever the library parsed from Range must not cut this answer's body either.
+  hide_ranges_from_library(req);
+  if (res.status == 416 && !res.has_header("Content-Range")) {
+    // cpp-httplib's own 416 for a Range it cannot parse, made before routing and so before the
+    // pre-routing token check (ours always names the size). A request without the token learns
+    // nothing, not even that the route exists: it gets the 401 the pre-routing handler gives.
+    // With the token the empty 416 stands (the file, and so its size, is not known yet).
+    authorized(req, res);
+    return;
+  }
+  if (!res.body.empty() || res.status == 416) return;
+  if (res.status == 404) send_error(res, 404, "not_found", "no such resource in the sync API (v1)");
+  else if (res.status == 413) send_error(res, 413, "too_large", "request body too large");
+  else if (res.status == 414) send_error(res, 414, "uri_too_long", "request URI too long");
+  else if (res.status == 400) send_error(res, 400, "bad_request", "malformed request");
 }
 
 json SyncServer::summary(const Session& s) {

@@ -29,6 +29,9 @@ class SyncServer {
  private:
   void install_routes();
   httplib::Server::HandlerResponse pre_route(const httplib::Request& req, httplib::Response& res);
+  void on_error(const httplib::Request& req, httplib::Response& res);
+  // True when the request carries the sync token; otherwise writes the 401.
+  bool authorized(const httplib::Request& req, httplib::Response& res);
   void handle_status(const httplib::Request& req, httplib::Response& res);
   void handle_list(const httplib::Request& req, httplib::Response& res);
   void handle_session(const httplib::Request& req, httplib::Response& res);

@@ -20,7 +20,7 @@ from ..library import MANIFEST, Library
 from .device import AuthError, DeviceClient, DeviceError, DeviceUnreachable, FileEntry
 from .names import valid_file_path, valid_session_name, valid_sha256
 from .progress import Progress
-from .transfer import RetryPolicy, fetch_file
+from .transfer import LibraryWriteError, RetryPolicy, fetch_file
 
 
 @dataclass
@@ -85,8 +85,13 @@ def _pull(client: DeviceClient, library: Library, name: str, report: SyncReport,
         report.bytes_received += stats.bytes_received
         report.resumed += len(stats.resumed_from)
         report.refetched += stats.refetched
-    _make_durable(partial)
-    library.commit(name)
+    try:
+        _make_durable(partial)
+        library.commit(name)
+    except OSError as exc:  # the laptop's disk failed to keep what it was given
+        raise LibraryWriteError(f"cannot store {name} in the library {library.root}: {exc.strerror or exc}; "
+                                f"it stays on the device, not acknowledged; check that disk and run "
+                                f"'poolcap sync' again") from exc
     report.new.append(name)
     client.acknowledge(name, manifest_sha)
     report.acknowledged.append(name)

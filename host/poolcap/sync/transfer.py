@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import UserError
 from .device import DeviceClient, DeviceError, DeviceUnreachable, FileEntry, TransientError
 
 READ_CHUNK = 1 << 20
@@ -24,6 +25,10 @@ READ_CHUNK = 1 << 20
 
 class IntegrityError(DeviceError):
     """A file kept arriving with the wrong size or SHA-256."""
+
+
+class LibraryWriteError(UserError):
+    """The library's disk refused a write (full, read-only): no other session would fare better."""
 
 
 @dataclass
@@ -108,69 +113,119 @@ def _download(client: DeviceClient, session: str, entry: FileEntry, part: Path, 
                 f"{session}/{entry.path} is {device_size} bytes on the device but {entry.size} in its "
                 f"manifest: the copy on the device is damaged. It stays on the device (not "
                 f"acknowledged); check the device's storage")
-        mode = "r+b" if have else "wb"
-        with open(part, mode) as f:
-            f.seek(have)
-            got = have
-            try:
-                with _Pipeline(h, f) as pipe:
-                    while got < entry.size:
-                        buf = pipe.buffer()
-                        want = min(len(buf), entry.size - got)  # never more than the manifest says
-                        n = r.readinto(buf[:want])
-                        if n == 0:
-                            break
-                        pipe.write(buf, n)
-                        got += n
-                        stats.bytes_received += n
-                        on_progress(got)
-            finally:
-                f.truncate(got)
+        try:
+            got = _receive(r, part, have, entry.size, h, stats, on_progress)
+        except OSError as exc:  # the laptop's disk (the network's errors are TransientError)
+            raise LibraryWriteError(
+                f"cannot write {part}: {exc.strerror or exc}. Free space there or choose another library "
+                f"(--library DIR); {session} stays on the device, not acknowledged, and the next "
+                f"'poolcap sync' resumes it from byte {_size(part)}") from exc
     if got < entry.size:
         raise TransientError(f"{session}/{entry.path}: the device sent {got} of {entry.size} bytes")
     return h.hexdigest()
 
 
-class _Pipeline:
-    """Writes and hashes beside the download instead of after it.
+def _receive(r, part: Path, have: int, size: int, h, stats: FileStats, on_progress) -> int:
+    """Appends the body to ``part`` (which holds ``have`` bytes, already in ``h``); returns the
+    length of ``part`` afterwards."""
+    with open(part, "r+b" if have else "wb") as f:
+        f.seek(have)
+        got = have
+        pipe = _Pipeline(h, f)
+        try:
+            with pipe:
+                while got < size:
+                    buf = pipe.buffer()
+                    want = min(len(buf), size - got)  # never more than the manifest says
+                    n = r.readinto(buf[:want])
+                    if n == 0:
+                        break
+                    pipe.write(buf, n)
+                    got += n
+                    stats.bytes_received += n
+                    on_progress(got)
+        finally:
+            f.truncate(have + pipe.written)  # what is in the file is exactly what was hashed
+            _start_writeback(f)
+    return have + pipe.written
 
-    The socket fills one of eight 256 KiB buffers (small enough to stay in cache between the
-    socket, the write and the hash); the buffer is written to the file, and hashed by
-    a thread of its own (hashlib releases the GIL) while the next one fills. Every 32 MiB a
-    background fdatasync starts the disk writing, so the fsync before the acknowledgement has
-    little left to do.
+
+class _Pipeline:
+    """Receives, writes and hashes at the same time, each on a thread of its own.
+
+    The calling thread fills one of eight 1 MiB buffers from the socket and hands it on; a writer
+    thread puts it into the file, then a hasher thread adds it to the SHA-256, and the buffer is
+    free again. Socket reads, file writes and hashlib all release the GIL, so the three overlap
+    on two cores, and no thread has more to do than curl's one: SHA-256 (about 0.7 ms per MiB
+    with SHA extensions) is as much work as receiving and writing together, and done one after
+    the other they made a verified sync half as fast as curl (make bench-sync prints the parts).
+    1 MiB buffers rather than smaller: every hand-over costs a lock round trip and a wake-up.
+    Every 16 MiB a background fdatasync starts the disk writing, so the fsync before the
+    acknowledgement has little left to do.
+
+    A failed write (disk full) stops the pipeline; it is raised on the calling thread, and
+    ``written`` says how much reached the file (and the hash) before it.
     """
 
     BUFFERS = 8
-    SIZE = 1 << 18
-    FLUSH_EVERY = 32 << 20
+    SIZE = 1 << 20
+    FLUSH_EVERY = 16 << 20
 
     def __init__(self, h, f):
         self._h, self._f = h, f
-        self._free: queue.Queue = queue.Queue()
+        self._free: queue.SimpleQueue = queue.SimpleQueue()
         for _ in range(self.BUFFERS):
             self._free.put(memoryview(bytearray(self.SIZE)))
-        self._full: queue.Queue = queue.Queue()
-        self._hasher = threading.Thread(target=self._run, daemon=True)
+        self._to_write: queue.SimpleQueue = queue.SimpleQueue()
+        self._to_hash: queue.SimpleQueue = queue.SimpleQueue()
+        self._writer = threading.Thread(target=self._write_loop, daemon=True)
+        self._hasher = threading.Thread(target=self._hash_loop, daemon=True)
         self._flusher: threading.Thread | None = None
         self._unflushed = 0
+        self._error: BaseException | None = None
+        self.written = 0
 
     def __enter__(self) -> "_Pipeline":
+        self._writer.start()
         self._hasher.start()
         return self
 
-    def _run(self) -> None:
-        while (item := self._full.get()) is not None:
+    def buffer(self) -> memoryview:
+        self._raise_if_failed()
+        return self._free.get()
+
+    def write(self, buf: memoryview, n: int) -> None:
+        """Hands ``buf[:n]`` on; the buffer comes back through :meth:`buffer` when done with."""
+        self._raise_if_failed()
+        self._to_write.put((buf, n))
+
+    def _raise_if_failed(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def _write_loop(self) -> None:
+        while (item := self._to_write.get()) is not None:
+            buf, n = item
+            if self._error is None:
+                try:
+                    self._f.write(buf[:n])
+                    self.written += n
+                    self._flush_now_and_then(n)
+                except BaseException as exc:  # noqa: BLE001 - handed to the calling thread
+                    self._error = exc
+            if self._error is None:
+                self._to_hash.put(item)
+            else:
+                self._free.put(buf)  # never block the caller waiting for a buffer
+        self._to_hash.put(None)
+
+    def _hash_loop(self) -> None:
+        while (item := self._to_hash.get()) is not None:
             buf, n = item
             self._h.update(buf[:n])
             self._free.put(buf)
 
-    def buffer(self) -> memoryview:
-        return self._free.get()
-
-    def write(self, buf: memoryview, n: int) -> None:
-        self._f.write(buf[:n])
-        self._full.put((buf, n))
+    def _flush_now_and_then(self, n: int) -> None:
         self._unflushed += n
         if self._unflushed >= self.FLUSH_EVERY and not (self._flusher and self._flusher.is_alive()):
             self._unflushed = 0
@@ -178,12 +233,32 @@ class _Pipeline:
             self._flusher = threading.Thread(target=_quiet_fdatasync, args=(self._f.fileno(),), daemon=True)
             self._flusher.start()
 
-    def __exit__(self, *exc) -> None:
-        self._full.put(None)
-        self._hasher.join()  # the digest is complete once this returns
+    def __exit__(self, exc_type, *exc) -> None:
+        self._to_write.put(None)
+        self._writer.join()
+        self._hasher.join()  # the digest covers everything written once this returns
         if self._flusher:
-            self._flusher.join()
+            self._flusher.join()  # it uses our descriptor, which closes after this
         self._f.flush()
+        if exc_type is None:
+            self._raise_if_failed()
+
+
+def _start_writeback(f) -> None:
+    """Starts writing the rest of ``f`` to the disk now, in the background, while the next file
+    downloads; the fsync of the whole session before the acknowledgement (engine._make_durable)
+    then has little left to wait for. The thread owns a duplicate of the descriptor, so ``f``
+    may close at once. Only a head start: durability is _make_durable's job."""
+    f.flush()
+    fd = os.dup(f.fileno())
+
+    def run() -> None:
+        try:
+            _quiet_fdatasync(fd)
+        finally:
+            os.close(fd)
+
+    threading.Thread(target=run, daemon=True).start()
 
 
 def _quiet_fdatasync(fd: int) -> None:
