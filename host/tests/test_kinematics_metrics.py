@@ -101,3 +101,22 @@ def test_too_short_a_recording_is_a_clear_error():
     track, _, dlt = synthetic.swim_track(seconds=1.0)
     with pytest.raises(UserError, match="less than one full cycle|complete"):
         analysis.analyse(track, lambda p, size: dlt.reconstruct(p))
+
+
+def test_rotation_period_survives_swapped_arms_and_missed_passages():
+    from poolcap.kinematics import cycles
+
+    t = np.arange(0, 8.0, 1 / 120)
+    T = 1.6
+    right = -360.0 * t / T  # one clockwise turn per cycle
+    left = right + 180.0  # in opposition
+    # the registration swaps the arms for a third of every cycle
+    swapped = (t % T) > 0.6 * T
+    r = np.where(swapped, left, right)
+    l_ = np.where(swapped, right, left)
+    assert abs(cycles.rotation_period(t, [r, l_]) - T) < 0.02
+    # a single arm with the swaps looks like a half-cycle jump: the pair is what to use
+    starts = np.array([0.0, T, 3 * T, 4 * T])  # the passage at 2T was missed
+    filled = cycles.fill_missed_cycles(starts, T)
+    assert np.allclose(filled, [0.0, T, 2 * T, 3 * T, 4 * T])
+    assert np.allclose(cycles.fill_missed_cycles(starts, None), starts)

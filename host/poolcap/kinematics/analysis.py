@@ -146,6 +146,8 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
         if arm not in prof.names:
             raise UserError(f"kinematics: cycle_arm {opts.cycle_arm!r}: the {prof.name} profile has no {arm}")
         starts = cycles.rotation_cycles(t, phi[:, prof.index(arm)])
+        arms = [phi[:, prof.index(s.name)] for s in prof.segments if s.name.startswith("upper_arm")]
+        starts = cycles.fill_missed_cycles(starts, cycles.rotation_period(t, arms))
     if len(starts) < 2:
         raise UserError("fewer than two cycle starts found: record at least one complete cycle "
                         "(two or more for metrics)")

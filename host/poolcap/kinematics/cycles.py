@@ -73,6 +73,62 @@ def rotation_cycles(t: np.ndarray, angle_deg: np.ndarray, *, start_deg: float = 
     return np.asarray(kept)
 
 
+def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float = MIN_CYCLE_S,
+                    max_s: float = 4.0) -> float | None:
+    """The period of the arms' turning (s), from an autocorrelation over the whole trial.
+
+    A stretch where the registration lost an arm lowers the correlation but does not move its
+    peak, whereas counting passages misses a cycle there. With both arms (front crawl) the signal
+    is the sum of their angles: it turns at twice the stroke rate whatever the arms' phase lag,
+    and it is the same when the registration has swapped them (which, with arms in opposition,
+    would otherwise look like a half-cycle jump). ``None`` when nothing periodic is found
+    between ``min_s`` and ``max_s``.
+    """
+    t = np.asarray(t, float)
+    arms = [np.asarray(a, float) for a in arms_deg]
+    if len(t) < 4 or not arms:
+        return None
+    a = arms[0] + arms[1] if len(arms) == 2 else arms[0]
+    per_turn = 2.0 if len(arms) == 2 else 1.0
+    ok = np.isfinite(a)
+    if ok.sum() < len(a) // 2:
+        return None
+    dt = float(np.median(np.diff(t)))
+    grid = np.arange(t[0], t[-1], dt)
+    lags = np.arange(max(int(min_s / per_turn / dt), 1), min(int(max_s / per_turn / dt), len(grid) // 2))
+    if len(lags) < 3:
+        return None
+    z = np.exp(1j * np.deg2rad(np.interp(grid, t[ok], a[ok])))
+    z = z - z.mean()  # what turns, not where it rests (a stuck estimate correlates at every lag)
+    z = z / max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-9)
+    acc = np.array([np.real(np.mean(z[:-k] * np.conj(z[k:]))) for k in lags])
+    k = int(np.argmax(acc))
+    # the first peak nearly as high as the best: a multiple of the period correlates almost as well
+    near = [j for j in np.nonzero(acc >= 0.9 * acc[k])[0]
+            if (j == 0 or acc[j] >= acc[j - 1]) and (j == len(acc) - 1 or acc[j] >= acc[j + 1])]
+    j = near[0] if near else k
+    if acc[j] <= 0.2:
+        return None
+    return float(lags[j] * dt * per_turn)
+
+
+def fill_missed_cycles(starts: np.ndarray, period_s: float | None) -> np.ndarray:
+    """Cycle starts with a missed passage put back: a gap of n periods (n >= 2) between two
+    starts is split into n equal cycles. Where the arm was lost or swapped for a while its passage
+    was not seen; two strokes counted as one would halve the stroke rate and double the stroke
+    length of that cycle."""
+    starts = np.asarray(starts, float)
+    if period_s is None or len(starts) < 2:
+        return starts
+    out = [starts[0]]
+    for a, b in zip(starts[:-1], starts[1:]):
+        n = int(round((b - a) / period_s))
+        for j in range(1, n):
+            out.append(a + j * (b - a) / n)
+        out.append(b)
+    return np.asarray(out)
+
+
 def resample(t: np.ndarray, y: np.ndarray, starts: np.ndarray, n: int, *, endpoint: bool | None = None) -> np.ndarray:
     """(C, n, ...) samples of ``y`` (F, ...) at non-dimensional times of each full cycle.
 
