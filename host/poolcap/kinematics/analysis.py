@@ -147,7 +147,8 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
             raise UserError(f"kinematics: cycle_arm {opts.cycle_arm!r}: the {prof.name} profile has no {arm}")
         starts = cycles.rotation_cycles(t, phi[:, prof.index(arm)])
         arms = [phi[:, prof.index(s.name)] for s in prof.segments if s.name.startswith("upper_arm")]
-        starts = cycles.fill_missed_cycles(starts, cycles.rotation_period(t, arms))
+        period = cycles.rotation_period(t, arms)
+        starts = cycles.fill_missed_cycles(starts, period)
     if len(starts) < 2:
         raise UserError("fewer than two cycle starts found: record at least one complete cycle "
                         "(two or more for metrics)")
@@ -179,6 +180,10 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
         metrics = swimming.swim_metrics(t, starts, sm.value[:, 0], sm.derivative[:, 0], hands=hands, feet=feet,
                                         crawl=prof.name == "front_crawl")
     metrics["com_velocity_smoothing"] = info
+    if prof.name != "running":
+        # the whole trial's stroke period: a check on the passages (they disagree when the
+        # registration lost the arms for a while)
+        metrics["stroke_rate_from_period_cpm"] = float(60.0 / period) if period else float("nan")
     metrics["direction_of_travel"] = "+x" if d > 0 else "-x"
     metrics["side_filmed"] = side
     if notes:

@@ -34,7 +34,7 @@ def run(ctx) -> None:
     res = analysis.analyse(track, cal.to_world, opts)
     files = export.write_all(res, ctx.out)
     m = res.metrics
-    keys = ("mean_speed_mps", "stroke_rate_cpm", "stroke_length_m", "velocity_cv_pct", "index_of_coordination_pct",
+    keys = ("mean_speed_mps", "stroke_rate_cpm", "stroke_rate_from_period_cpm", "stroke_length_m", "velocity_cv_pct", "index_of_coordination_pct",
             "kicks_per_cycle", "stride_frequency_hz", "stride_length_m", "contact_time_s", "flight_time_s",
             "stride_angle_deg", "cycles", "strides")
     ctx.record(outputs=files, track=str(track_path.name), summary={k: m[k] for k in keys if k in m})

@@ -23,6 +23,7 @@ REQUIRES: list[str] = []
 HEADLINE = [
     ("kinematics", "mean_speed_mps", "mean speed", "m/s", "{:.2f}"),
     ("kinematics", "stroke_rate_cpm", "stroke rate", "cycles/min", "{:.1f}"),
+    ("kinematics", "stroke_rate_from_period_cpm", "stroke rate from the whole trial's period", "cycles/min", "{:.1f}"),
     ("kinematics", "stroke_length_m", "stroke length", "m", "{:.2f}"),
     ("kinematics", "velocity_cv_pct", "intra-cycle velocity variation", "%", "{:.1f}"),
     ("kinematics", "index_of_coordination_pct", "index of coordination", "%", "{:.1f}"),
