@@ -238,9 +238,10 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
 
 @njit(cache=True, nogil=True)
 def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_off, distal_local, order,
-                main_child, prox_children, root_uv, th, pred, steps, joint_steps, hip_coarse, lam, limited, rel_min, rel_max,
-                w0, w1, wrest, wk):
-    """Root joint position and hip angle, the whole body counted (no cover); in place."""
+                main_child, prox_children, root_uv, th, pred, steps, joint_steps, hip_coarse, hip_search, lam, limited, rel_min,
+                rel_max, w0, w1, wrest, wk):
+    """Root joint position and hip angle, the whole body counted (no cover); in place.
+    ``hip_search`` False leaves the hip angle to :func:`search_core`."""
     n = th.shape[0]
     root = order[0]
     J = np.zeros((n, 2))
@@ -315,7 +316,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
             if bi == 0:
                 break
     # 3. the hip angle: alone (children carried) and against the trunk (the waist slides)
-    for stage in range(2):
+    for stage in range(2 if hip_search else 0):
         if stage == 0 and not hip_coarse:
             continue
         half = 2.0 if stage == 0 else 0.5

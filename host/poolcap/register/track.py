@@ -64,10 +64,12 @@ class TrackParams:
     recover_backoff: int = 4  # frames before a limb whose re-search found nothing is tried again
     recover_min_fit: float = 0.8  # ... and only if most of the limb's under-water points are on the silhouette
     recover_child_range_deg: float = 90.0  # a re-searched limb's distal segments are re-aimed within this range
+    root_hip_search: bool = True  # the root search also turns the hip (else the core search alone does)
     core_refine: bool = True  # the core (root, hip, trunk, head) refined on its own outline, limbs as cover
     core_steps: tuple = ((2.0, 2.0), (1.0, 1.0), (0.5, 0.5), (0.25, 0.25))  # (px, deg) per stage
     recover_blob_share: float = 0.01  # an unexplained blob this share of the model's points makes the limbs near it suspect
     recover_grid_step_deg: float = 4.0  # a lost limb's grid: its angle at this step, its main child's joint at twice it
+    recover_max_partner_share: float = 0.5  # ... nor one lying mostly on the other side's same limb
     recover_tie_px_per_deg2: float = 0.002  # the grid's tie-break toward the current angles
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
@@ -128,6 +130,11 @@ class Tracker:
         # a limb's first segment: its parent is not a limb segment (upper arms, thighs)
         self._limb_tops = [int(s) for s in rig.limbs if int(rig.parent[s]) not in rig.limbs]
         self._velocity_reset = np.zeros(rig.n, bool)
+        names = rig.prof.names
+        self._sub_bits = [int(sum(1 << int(m) for m in rig.subtrees[i])) for i in range(rig.n)]
+        swap = {"_r": "_l", "_l": "_r"}
+        self._partner = {i: names.index(n[:-2] + swap[n[-2:]]) for i, n in enumerate(names)
+                         if n[-2:] in swap and n[:-2] + swap[n[-2:]] in names}
         import cv2
 
         widths = [(rig.off[m + 1] - rig.off[m]) / max(rig.length_px[m], 1.0) for m in rig.limbs]
@@ -182,7 +189,7 @@ class Tracker:
         S.search_root(cost, self.mark, self.tag, rig.pts_coarse, rig.off_coarse, rig.pts_half, rig.off_half,
                       rig.parent, rig.joint_off, rig.distal_local, rig.order, rig.main_child,
                       self._prox_children, root_uv, theta, pred, steps, joint_steps, not fine_only,
-                      *self._prior_args())
+                      self.p.root_hip_search, *self._prior_args())
         if self.p.core_refine and len(self._core):
             self._core_search(cost, root_uv, theta, pred, fine_only)
             self._clear_cover()
@@ -307,7 +314,8 @@ class Tracker:
                 if e < e_best - max(p.recover_gain_px, p.recover_gain_share * n_pts):
                     st_t = self.stats(sil, valid, root_uv, trial, internal=True)
                     uw_pts = st_t[sub, 1].sum()
-                    if uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts:
+                    if (uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts
+                            and self._share_on_partner(seg, valid) <= p.recover_max_partner_share):
                         theta, e_best, found = trial, e, True
             if found:
                 kept += 1
@@ -319,6 +327,22 @@ class Tracker:
         if kept:
             st = self.stats(sil, valid, root_uv, theta, internal=True)
         return theta, st, kept
+
+    def _share_on_partner(self, seg: int, valid) -> float:
+        """Share of the limb's under-water pixels (at the pose of the last :meth:`stats`) lying on
+        the other side's same limb: an arm re-placed onto the other arm explains pixels the other
+        arm's model misses, but it is a swap, not a recovery (with arms in opposition the two
+        cross only near the shoulder)."""
+        partner = self._partner.get(seg)
+        if partner is None:
+            return 0.0
+        bits = self._last_bits
+        mine = (bits & self._sub_bits[seg]) != 0
+        mine &= valid
+        n = np.count_nonzero(mine)
+        if n == 0:
+            return 0.0
+        return np.count_nonzero(mine & ((bits & self._sub_bits[partner]) != 0)) / n
 
     def _limbs_near_blobs(self, lost, root_uv, theta) -> set[int]:
         """Limbs (their first segment) within whose reach an unexplained blob of silhouette lies."""
