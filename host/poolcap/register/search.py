@@ -189,6 +189,7 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
         for j in range(n):
             th[j] = best[j]
     # fine: the segment alone, then against its main child
+    known = 1e300  # eq. 7 of the current pose on the fine points, once a stage has counted it
     for stage in range(2):
         if fine_only and stage == 0:
             continue
@@ -198,20 +199,26 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
         be = 1e300
         for i in range(k):
             d = -half + i * step
-            for j in range(n):
-                cand[j] = th[j]
-            cand[seg] += d
-            pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
-            if pe >= 1e12:
-                continue
-            tagbox[0] += 1
-            e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
+            if d == 0.0 and known < 1e299:
+                e = known  # the pose the last stage ended on, counted on the same points
+                for j in range(n):
+                    cand[j] = th[j]
+            else:
+                for j in range(n):
+                    cand[j] = th[j]
+                cand[seg] += d
+                pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
+                if pe >= 1e12:
+                    continue
+                tagbox[0] += 1
+                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
             if e < be:
                 be = e
                 for j in range(n):
                     best[j] = cand[j]
         for j in range(n):
             th[j] = best[j]
+        known = be
     c = main_child[seg]
     if c >= 0 and coupled:
         _place(J, th, order, parent, joint_off)
@@ -220,12 +227,17 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
         be = 1e300
         for i in range(k):
             d = -half + i * 0.25
-            _coupled(th, J, seg, c, d, joint_off, distal_local, cand)
-            pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
-            if pe >= 1e12:
-                continue
-            tagbox[0] += 1
-            e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
+            if d == 0.0 and known < 1e299:
+                e = known
+                for j in range(n):
+                    cand[j] = th[j]
+            else:
+                _coupled(th, J, seg, c, d, joint_off, distal_local, cand)
+                pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
+                if pe >= 1e12:
+                    continue
+                tagbox[0] += 1
+                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
             if e < be:
                 be = e
                 for j in range(n):
@@ -250,16 +262,20 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
     best = th.copy()
     du = np.array([0.0, 1.0, -1.0, 0.0, 0.0, 1.0, 1.0, -1.0, -1.0])
     dv = np.array([0.0, 0.0, 0.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
-    # 1. the whole body translates
+    # 1. the whole body translates (the centre of each pattern is the last one's best: its value
+    # is carried over rather than counted again)
+    e_c = 1e300
     for si in range(steps.shape[0]):
         s = steps[si]
         for it in range(4):
             J[root, 0] = root_uv[0]
             J[root, 1] = root_uv[1]
             _place(J, th, order, parent, joint_off)
-            be = 1e300
+            be = e_c
             bi = 0
             for i in range(5):
+                if i == 0 and e_c < 1e299:
+                    continue
                 tagbox[0] += 1
                 e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, order, J,
                           root_uv[0] + s * du[i], root_uv[1] + s * dv[i], th, Jw, 4.0)
@@ -268,19 +284,23 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
                     bi = i
             root_uv[0] += s * du[bi]
             root_uv[1] += s * dv[bi]
+            e_c = be
             if bi == 0:
                 break
     # 2. the root joint alone: the segments meeting there re-aim at their far ends
     mc = main_child[root]
+    e_c = 1e300
     for si in range(joint_steps.shape[0]):
         s = joint_steps[si]
         for it in range(3):
             J[root, 0] = root_uv[0]
             J[root, 1] = root_uv[1]
             _place(J, th, order, parent, joint_off)
-            be = 1e300
+            be = e_c
             bi = 0
             for i in range(5):
+                if i == 0 and e_c < 1e299:
+                    continue
                 nu = root_uv[0] + s * du[i]
                 nv = root_uv[1] + s * dv[i]
                 for j in range(n):
@@ -313,6 +333,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
             root_uv[1] += s * dv[bi]
             for j in range(n):
                 th[j] = best[j] if bi != 0 else th[j]
+            e_c = be
             if bi == 0:
                 break
     # 3. the hip angle: alone (children carried) and against the trunk (the waist slides)
@@ -469,10 +490,10 @@ def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, ro
             J[order[0], 0] = best_u
             J[order[0], 1] = best_v
             _place(J, th, order, parent, joint_off)
-            tagbox[0] += 1
-            e0 = _count(cost, mark, tagbox[0], pts, off, core, th, J) + prior(th, pred, lam, limited, parent, rel_min,
-                                                                                rel_max, w0, w1, wrest, wk)
-            def_e = e0
+            if si == 0 and it == 0:  # later, the centre is the last pattern's best: its value is known
+                tagbox[0] += 1
+                def_e = _count(cost, mark, tagbox[0], pts, off, core, th, J) + prior(th, pred, lam, limited, parent,
+                                                                                    rel_min, rel_max, w0, w1, wrest, wk)
             bd = -1
             bs = 0.0
             for d in range(nd):

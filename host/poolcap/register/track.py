@@ -119,6 +119,13 @@ class Tracker:
             self.p = replace(self.p, waist_stiffness_px_per_deg2=WAIST.get(rig.prof.name, 1.0))
         self.cover = np.zeros(self.shape, np.int16)
         self.mark = np.zeros(self.shape, np.int32)
+        self._box = (slice(0, self.shape[0]), slice(0, self.shape[1]))
+        # how far any model point can be from the root joint, whatever the angles
+        chain = np.zeros(rig.n)
+        for m in rig.order[1:]:
+            chain[m] = chain[rig.parent[m]] + float(np.hypot(*rig.joint_off[m]))
+        self._reach = max(chain[m] + float(np.hypot(*rig.pts[rig.off[m]:rig.off[m + 1]].T).max(initial=0.0))
+                          for m in range(rig.n))
         self.tag = np.zeros(1, np.int64)
         self.stamp = np.zeros(self.shape, np.int32)  # for kernels.* (stats, objective)
         self.stamp_tag = 0
@@ -177,9 +184,29 @@ class Tracker:
             self.mark[:] = np.where(self.cover > 0, S.BIG, 0)
 
     def _clear_cover(self):
-        self.cover[:] = 0
-        self.mark[:] = 0
+        # only the box the body can reach this frame (see fit): clearing whole frames was a tenth
+        # of the tracker's time
+        b = self._box
+        self.cover[b] = 0
+        self.mark[b] = 0
         self.tag[0] = 0
+
+    def _set_box(self, root_uv) -> None:
+        """The region every pose of this frame can touch: the root within the searches' reach of
+        where it starts, every model point within the rig's reach of the root."""
+        h, w = self.shape
+        r = self._reach + 64.0
+        u, v = float(root_uv[0]), float(root_uv[1])
+        if not (np.isfinite(u) and np.isfinite(v)):
+            new = (slice(0, h), slice(0, w))
+        else:
+            new = (slice(int(np.clip(v - r, 0, h)), int(np.clip(v + r + 1, 0, h))),
+                   slice(int(np.clip(u - r, 0, w)), int(np.clip(u + r + 1, 0, w))))
+        old = self._box
+        # what the last frame left outside the new box goes too
+        self.cover[old] = 0
+        self.mark[old] = 0
+        self._box = new
 
     def _sweep(self, cost, root_uv, theta, pred, rng, fine_only):
         rig = self.rig
@@ -254,6 +281,7 @@ class Tracker:
         sil = np.ascontiguousarray(sil, dtype=np.bool_)
         valid = np.ascontiguousarray(valid, dtype=np.bool_)
         cost = cost_map(sil, valid)
+        self._set_box(root_uv)
         root_uv = np.array(root_uv, float)
         theta = np.array(theta, float)
         pred = theta.copy()
