@@ -65,6 +65,8 @@ class TrackParams:
     recover_min_fit: float = 0.8  # ... and only if most of the limb's under-water points are on the silhouette
     recover_child_range_deg: float = 90.0  # a re-searched limb's distal segments are re-aimed within this range
     root_hip_search: bool = True  # the root search also turns the hip (else the core search alone does)
+    hold_hidden_joints: bool = True  # a segment inside the body's silhouette keeps its joint angle
+    hidden_below: float = 0.2  # ... when less than this share of its under-water points is its own
     core_refine: bool = True  # the core (root, hip, trunk, head) refined on its own outline, limbs as cover
     core_steps: tuple = ((2.0, 2.0), (1.0, 1.0), (0.5, 0.5), (0.25, 0.25))  # (px, deg) per stage
     recover_blob_share: float = 0.01  # an unexplained blob this share of the model's points makes the limbs near it suspect
@@ -137,6 +139,7 @@ class Tracker:
         # a limb's first segment: its parent is not a limb segment (upper arms, thighs)
         self._limb_tops = [int(s) for s in rig.limbs if int(rig.parent[s]) not in rig.limbs]
         self._velocity_reset = np.zeros(rig.n, bool)
+        self._hidden = np.zeros(rig.n, bool)
         names = rig.prof.names
         self._sub_bits = [int(sum(1 << int(m) for m in rig.subtrees[i])) for i in range(rig.n)]
         swap = {"_r": "_l", "_l": "_r"}
@@ -162,7 +165,17 @@ class Tracker:
             return r1.copy(), t1.copy(), np.zeros_like(t1)
         r0, t0 = self.history[-2]
         k = self.p.velocity_damping
-        return r1 + k * (r1 - r0), t1 + k * (t1 - t0), t1 - t0
+        pred = t1 + k * (t1 - t0)
+        if self.p.hold_hidden_joints and self._hidden.any():
+            # a segment inside the body's silhouette (a hand over the hip) shows nothing of its own
+            # angle: its joint is held where it was rather than carried on by its last velocity,
+            # which would let it drift round (front crawl near hand at the push, 60° over 25 frames)
+            rig = self.rig
+            for m in rig.order[1:]:
+                if self._hidden[m]:
+                    pa = rig.parent[m]
+                    pred[m] = pred[pa] + (t1[m] - t1[pa])
+        return r1 + k * (r1 - r0), pred, t1 - t0
 
     def joints(self, root_uv, theta) -> np.ndarray:
         rig = self.rig
@@ -297,6 +310,8 @@ class Tracker:
         refits = 0
         if not wide:
             theta, st, refits = self._recover(sil, valid, cost, root_uv, theta, st)
+        # inside the rest of the body (every other segment counts here, near or far)
+        self._hidden = st[:, 3] < p.hidden_below * np.maximum(st[:, 1], 1)
         if np.array_equal(self._last_theta, theta):
             st = self._last_front  # the last stats() call was at the final pose
         else:
