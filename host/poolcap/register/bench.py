@@ -1,8 +1,9 @@
 """``make bench-register``: accuracy and speed of both registration modes on rendered scenes.
 
 Scenes (``poolcap synth``, segmented as the device would, :mod:`.scenes`): front crawl and
-butterfly with bubbles, motion blur and the surface hiding what is above it; running from the
-Dorn 2012 jog and sprint motions (OpenSim .mot). The model comes from joint positions clicked on
+butterfly with bubbles, motion blur and the surface hiding what is above it, each rendered with
+three seeds (``--seeds``; the table pools them: mean RMSE, lowest ICC); running from the Dorn
+2012 jog and sprint motions (OpenSim .mot). The model comes from joint positions clicked on
 the key frame (here: the truth's joints, as a careful operator would click them, with the
 profile's template shapes). Both modes run on the same frames: the default tracker on every
 frame, the thesis-faithful PSO on a contiguous stretch from the key frame (it is the baseline
@@ -105,6 +106,26 @@ def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None
     return out
 
 
+def _pooled(runs: list[dict]) -> dict:
+    """One table from several renderings: per segment the mean RMSE, the largest error, the lowest
+    ICC, the frames summed; speed and the PSO comparison from the first."""
+    out = dict(runs[0])
+    rows = []
+    for i, r in enumerate(runs[0]["default"]["rows"]):
+        rs = [run["default"]["rows"][i] for run in runs if run["default"]["rows"][i]["frames"]]
+        if not rs:
+            rows.append(r)
+            continue
+        rows.append({"segment": r["segment"], "frames": sum(x["frames"] for x in rs),
+                     "rmse": float(np.mean([x["rmse"] for x in rs])), "max": max(x["max"] for x in rs),
+                     "rom": max(x["rom"] for x in rs), "icc": min(x["icc"] for x in rs)})
+    out["default"] = dict(runs[0]["default"], rows=rows, swaps=sum(run["default"]["swaps"] for run in runs),
+                          frames=sum(run["default"]["frames"] for run in runs),
+                          cpu_per_frame=float(np.mean([run["default"]["cpu_per_frame"] for run in runs])))
+    out["seeds"] = len(runs)
+    return out
+
+
 class _Sub:
     def __init__(self, s, sl):
         self.profile, self.names, self.height_px = s.profile, s.names, s.height_px
@@ -118,7 +139,9 @@ def print_table(name: str, res: dict, file=sys.stdout) -> None:
     th = THESIS[name]
     p = res.get("pso", {}).get("rows")
     q = res.get("default_same_frames", {}).get("rows")
+    seeds = res.get("seeds", 1)
     print(f"\n{name}: default mode on {res['default']['frames']} frames"
+          + (f" ({seeds} renderings: mean RMSE, largest error, lowest ICC)" if seeds > 1 else "")
           + (f", PSO on {res['pso']['frames']}" if p else "") + f"; thesis: {THESIS_TABLE[name]}", file=file)
     hdr = f"{'segment':12s} {'n':>5s} {'RMSE':>6s} {'max':>6s} {'ROM':>6s} {'ICC':>6s} {'target':>7s}"
     if p:
@@ -148,6 +171,9 @@ def main(argv=None) -> int:
     ap.add_argument("--pso-frames", type=int, default=12, help="frames for the faithful mode per scene")
     ap.add_argument("--dorn", type=Path, default=Path(__file__).resolve().parents[3].parent / "shared" / "data" / "running-dorn2012")
     ap.add_argument("--only", help="comma-separated scenes: front_crawl,butterfly,jog,sprint")
+    ap.add_argument("--seeds", default="1,2,3",
+                    help="swimming scenes rendered with these seeds (bubbles, waves, noise); the table gives the "
+                         "mean RMSE and the lowest ICC over them: one rendering alone can lose a limb for a stretch")
     args = ap.parse_args(argv)
     from .scenes import segmented_scene
 
@@ -161,15 +187,20 @@ def main(argv=None) -> int:
     if args.only:
         keep = set(args.only.split(","))
         scenes = [s for s in scenes if s[0] in keep]
+    seeds = [int(x) for x in args.seeds.split(",")]
     all_rmse, all_swaps, fps_d, fps_p = [], 0, {}, {}
     for name, kw in scenes:
         prof = "running" if "motion_file" in kw else name
-        t0 = time.time()
-        sc = segmented_scene(prof, seconds=args.seconds if prof != "running" else min(args.seconds, 1.5), **kw)
-        t1 = time.time()
-        res = evaluate_scene(sc, pso_frames=args.pso_frames)
-        print(f"\n[{name}: rendered and segmented {len(sc)} frames in {t1 - t0:.0f} s, registered in "
-              f"{time.time() - t1:.0f} s]")
+        runs = []
+        for seed in (seeds if prof != "running" else seeds[:1]):
+            t0 = time.time()
+            sc = segmented_scene(prof, seconds=args.seconds if prof != "running" else min(args.seconds, 1.5),
+                                 seed=seed, **kw)
+            t1 = time.time()
+            runs.append(evaluate_scene(sc, pso_frames=args.pso_frames if not runs else 0))
+            print(f"\n[{name} seed {seed}: rendered and segmented {len(sc)} frames in {t1 - t0:.0f} s, registered in "
+                  f"{time.time() - t1:.0f} s]")
+        res = _pooled(runs)
         print_table(prof, res)
         all_rmse += [r["rmse"] for r in res["default"]["rows"] if r["frames"]]
         all_swaps += res["default"]["swaps"]
