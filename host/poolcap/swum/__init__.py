@@ -15,48 +15,22 @@ Public API::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-
-from ..errors import UserError
-from .dynamics import Swimmer
-from .files import (BodyGeometry, JointMotion, read_body_geometry, read_joint_motion, read_settings,
-                    write_body_geometry, write_joint_motion, write_settings)
-from .fluid import FluidModel
-from .simulate import Result, simulate
-
-__all__ = ["Project", "load_project", "Swimmer", "FluidModel", "simulate", "Result", "BodyGeometry",
-           "JointMotion", "read_body_geometry", "read_joint_motion", "read_settings",
-           "write_body_geometry", "write_joint_motion", "write_settings"]
+# Names resolve on first use (PEP 562): the dynamics pull in scipy, and ``poolcap --help`` or a
+# command that only reads files should not wait for it.
+_WHERE = {
+    "Project": "project", "load_project": "project", "Swimmer": "dynamics", "FluidModel": "fluid",
+    "simulate": "simulate", "Result": "simulate", "BodyGeometry": "files", "JointMotion": "files",
+    "read_body_geometry": "files", "read_joint_motion": "files", "read_settings": "files",
+    "write_body_geometry": "files", "write_joint_motion": "files", "write_settings": "files",
+}
+__all__ = list(_WHERE)
 
 
-@dataclass
-class Project:
-    """A Swumsuit project: the three input files."""
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
 
-    geometry: BodyGeometry
-    motion: JointMotion
-    settings: dict
-
-    def swimmer(self, *, fluid: FluidModel | None = None, steps_per_cycle: int | None = None,
-                rescale_to_weight: bool = False, interpolation: str = "spline",
-                harmonics: int | None = None) -> Swimmer:
-        s = self.settings
-        return Swimmer(self.geometry, self.motion, float(s["cycle"]),
-                       fluid=fluid or FluidModel.from_settings(s),
-                       steps_per_cycle=int(steps_per_cycle or s.get("time_step", 72)),
-                       divl=int(s.get("divl", 10)), rescale_to_weight=rescale_to_weight,
-                       interpolation=interpolation, harmonics=harmonics)
-
-
-def load_project(folder: str | Path) -> Project:
-    folder = Path(folder)
-    names = ("body_geometry.dat", "joint_motion.dat", "analysis_settings.dat")
-    missing = [n for n in names if not (folder / n).is_file()]
-    if missing:
-        raise UserError(f"{folder} is not a Swumsuit project: missing {', '.join(missing)}")
-    settings = read_settings(folder / "analysis_settings.dat")
-    if "cycle" not in settings:
-        raise UserError(f"{folder / 'analysis_settings.dat'}: no 'cycle=' (stroke cycle in seconds)")
-    return Project(read_body_geometry(folder / "body_geometry.dat"),
-                   read_joint_motion(folder / "joint_motion.dat"), settings)
+    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    globals()[name] = value
+    return value

@@ -9,7 +9,18 @@ recorded V4L2 stream (:mod:`poolcap.v4l2rec`) plus a ground-truth file (:mod:`.t
 >>> render_scene("out/crawl", SceneConfig(profile="front_crawl", seconds=6, seed=1))
 """
 
-from .render import SceneConfig, iter_frames, render_scene  # noqa: F401
-from .truth import Truth, load  # noqa: F401
+# Names resolve on first use (PEP 562): the renderer pulls in scipy, which ``poolcap --help``
+# and the light commands should not wait for.
+_WHERE = {"SceneConfig": "render", "iter_frames": "render", "render_scene": "render", "Truth": "truth",
+          "load": "truth"}
+__all__ = list(_WHERE)
 
-__all__ = ["SceneConfig", "iter_frames", "render_scene", "Truth", "load"]
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    globals()[name] = value
+    return value
