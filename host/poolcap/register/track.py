@@ -71,7 +71,8 @@ class TrackParams:
     core_steps: tuple = ((2.0, 2.0), (1.0, 1.0), (0.5, 0.5), (0.25, 0.25))  # (px, deg) per stage
     recover_blob_share: float = 0.01  # an unexplained blob this share of the model's points makes the limbs near it suspect
     recover_grid_step_deg: float = 4.0  # a lost limb's grid: its angle at this step, its main child's joint at twice it
-    recover_max_partner_share: float = 0.5  # ... nor one lying mostly on the other side's same limb
+    recover_max_partner_share: float = 0.5  # ... nor one lying mostly on the other side's same leg
+    recover_max_partner_share_arm: float = 0.3  # ... or arm (arms in opposition hardly overlap; legs do)
     recover_tie_px_per_deg2: float = 0.002  # the grid's tie-break toward the current angles
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
@@ -145,6 +146,9 @@ class Tracker:
         swap = {"_r": "_l", "_l": "_r"}
         self._partner = {i: names.index(n[:-2] + swap[n[-2:]]) for i, n in enumerate(names)
                          if n[-2:] in swap and n[:-2] + swap[n[-2:]] in names}
+        arm = [any(k in n for k in ("arm", "hand")) for n in names]
+        self._max_partner = [self.p.recover_max_partner_share_arm if arm[i] else self.p.recover_max_partner_share
+                             for i in range(rig.n)]
         import cv2
 
         widths = [(rig.off[m + 1] - rig.off[m]) / max(rig.length_px[m], 1.0) for m in rig.limbs]
@@ -358,7 +362,7 @@ class Tracker:
                     st_t = self.stats(sil, valid, root_uv, trial, internal=True)
                     uw_pts = st_t[sub, 1].sum()
                     if (uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts
-                            and self._share_on_partner(seg, valid) <= p.recover_max_partner_share):
+                            and self._share_on_partner(seg, valid) <= self._max_partner[seg]):
                         theta, e_best, found = trial, e, True
             if found:
                 kept += 1
