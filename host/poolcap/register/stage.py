@@ -5,7 +5,9 @@ the tracker's options (:class:`poolcap.register.track.TrackParams` fields) and t
 mode's (:class:`poolcap.register.faithful.FaithfulParams`); ``min_fg_pixels`` (frames with a
 smaller silhouette are not registered, default 50); ``edge_px`` (frames whose silhouette reaches
 this close to the left or right edge — the athlete partly out of view — are not registered,
-default 2; 0 registers them all); ``water_line_v`` (overrides the session).
+default 2; 0 registers them all); ``min_area_share`` (frames whose silhouette is smaller than this
+share of the session's median are not registered either — half a body need not touch the edge —
+default 0.6; 0 keeps them); ``water_line_v`` (overrides the session).
 
 Outputs: ``registration.npz`` (per frame and segment: ``theta_deg`` continuous, ``root_uv``,
 ``proximal_uv``/``distal_uv``, ``under_water``, ``fit``, ``exposed``, ``confidence``,
@@ -48,6 +50,12 @@ def run(ctx) -> None:
     use = [i for i in range(len(masks)) if masks.area(i) >= min_px and in_view(i)]
     if not use:
         raise UserError(f"register: no frame of {ctx.session.name} has a silhouette of {min_px} pixels or more")
+    # An athlete half out of view may not touch the edge (the segmentation can lose the last
+    # columns): a silhouette far smaller than the session's typical one is part of a body.
+    share = float(ctx.params.get("min_area_share", 0.6))
+    if share > 0:
+        typical = float(np.median([masks.area(i) for i in use]))
+        use = [i for i in use if masks.area(i) >= share * typical]
     seq = masks.sequence[use]
     key = int(np.argmin(np.abs(seq - model.key_sequence))) if model.key_sequence >= 0 else 0
     sils = _LazyMasks(masks, use)
