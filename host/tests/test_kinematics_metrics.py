@@ -120,3 +120,17 @@ def test_rotation_period_survives_swapped_arms_and_missed_passages():
     filled = cycles.fill_missed_cycles(starts, T)
     assert np.allclose(filled, [0.0, T, 2 * T, 3 * T, 4 * T])
     assert np.allclose(cycles.fill_missed_cycles(starts, None), starts)
+
+
+def test_phase_locked_starts_follow_the_arm_and_ignore_a_lost_stretch():
+    from poolcap.kinematics import cycles
+
+    t = np.arange(0, 6.0, 1 / 120)
+    T = 1.5
+    arm = 40.0 - 360.0 * t / T  # passes 0° at t = 40/360 T and every T after
+    lost = (t > 2.0) & (t < 2.8)
+    arm = np.where(lost, arm + 150.0, arm)  # a stretch where the registration had it wrong
+    starts = cycles.phase_locked_starts(t, arm, T)
+    expect = 40.0 / 360.0 * T + T * np.arange(4)
+    assert np.allclose(starts, expect, atol=0.03), starts
+    assert cycles.consistent(starts, T) and not cycles.consistent(np.array([0.0, 1.5, 4.4]), T)

@@ -148,7 +148,14 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
         starts = cycles.rotation_cycles(t, phi[:, prof.index(arm)])
         arms = [phi[:, prof.index(s.name)] for s in prof.segments if s.name.startswith("upper_arm")]
         period = cycles.rotation_period(t, arms)
-        starts = cycles.fill_missed_cycles(starts, period)
+        if not cycles.consistent(starts, period):
+            starts = cycles.fill_missed_cycles(starts, period)
+        if not cycles.consistent(starts, period):
+            # the passages disagree with the trial's period (the arm lost or swapped for a while):
+            # the cycles come from the arm's phase over the whole trial instead
+            starts = cycles.phase_locked_starts(t, phi[:, prof.index(arm)], period)
+            notes.append("cycle starts from the stroke period and the arm's phase over the trial: the arm's "
+                         "passages were not all measured (per-cycle variation is not shown)")
     if len(starts) < 2:
         raise UserError("fewer than two cycle starts found: record at least one complete cycle "
                         "(two or more for metrics)")

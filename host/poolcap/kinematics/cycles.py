@@ -102,14 +102,52 @@ def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float =
     z = z - z.mean()  # what turns, not where it rests (a stuck estimate correlates at every lag)
     z = z / max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-9)
     acc = np.array([np.real(np.mean(z[:-k] * np.conj(z[k:]))) for k in lags])
-    k = int(np.argmax(acc))
-    # the first peak nearly as high as the best: a multiple of the period correlates almost as well
-    near = [j for j in np.nonzero(acc >= 0.9 * acc[k])[0]
-            if (j == 0 or acc[j] >= acc[j - 1]) and (j == len(acc) - 1 or acc[j] >= acc[j + 1])]
-    j = near[0] if near else k
-    if acc[j] <= 0.2:
+    best = float(acc.max())
+    if best <= 0.2:
         return None
-    return float(lags[j] * dt * per_turn)
+    # every clear peak is a multiple of the period: the first one gives it roughly (a lost stretch
+    # can make a multiple correlate better than the period itself), all of them together exactly
+    peaks = [j for j in range(len(acc)) if acc[j] >= max(0.2, 0.5 * best)
+             and (j == 0 or acc[j] >= acc[j - 1]) and (j == len(acc) - 1 or acc[j] >= acc[j + 1])]
+    if not peaks:
+        return None
+    lag = lags[np.array(peaks)] * dt
+    n = np.maximum(np.round(lag / lag[0]), 1.0)
+    return float(np.sum(n * lag) / np.sum(n * n) * per_turn)
+
+
+def phase_locked_starts(t: np.ndarray, angle_deg: np.ndarray, period_s: float, *, start_deg: float = 0.0) -> np.ndarray:
+    """Cycle starts of an arm turning once every ``period_s``, from its phase over the whole trial.
+
+    The arm's angle is demodulated at the stroke frequency (the mean of its direction turned back
+    by the expected rotation), which gives one phase for the trial; a start is each time that
+    phase puts the arm at ``start_deg``. Every cycle is then exactly one period long: the cycle-
+    to-cycle variation is lost, but no cycle is missed or split where the arm was not measured.
+    """
+    t = np.asarray(t, float)
+    a = np.asarray(angle_deg, float)
+    ok = np.isfinite(a)
+    t, a = t[ok], a[ok]
+    w = 2.0 * np.pi / float(period_s)
+    z = np.exp(1j * np.deg2rad(a - start_deg))
+    # which way the arm turns: the better of the two demodulations
+    c_fall = np.mean(z * np.exp(1j * w * t))
+    c_rise = np.mean(z * np.exp(-1j * w * t))
+    falling = abs(c_fall) >= abs(c_rise)
+    phi = float(np.angle(c_fall if falling else c_rise))
+    # falling: angle = phi - w t, at start_deg when t = (phi + 2 pi m) / w; rising: t = (2 pi m - phi) / w
+    t0 = (phi if falling else -phi) / w
+    m = np.arange(np.floor((t[0] - t0) / period_s), np.ceil((t[-1] - t0) / period_s) + 1)
+    starts = t0 + m * period_s
+    return starts[(starts >= t[0]) & (starts <= t[-1])]
+
+
+def consistent(starts: np.ndarray, period_s: float | None, *, tolerance: float = 0.25) -> bool:
+    """Every cycle between the starts lasts the period within ``tolerance`` (a share of it)."""
+    if period_s is None or len(starts) < 2:
+        return True
+    d = np.diff(np.asarray(starts, float))
+    return bool(np.all(np.abs(d / period_s - 1.0) <= tolerance))
 
 
 def fill_missed_cycles(starts: np.ndarray, period_s: float | None) -> np.ndarray:
@@ -122,7 +160,10 @@ def fill_missed_cycles(starts: np.ndarray, period_s: float | None) -> np.ndarray
         return starts
     out = [starts[0]]
     for a, b in zip(starts[:-1], starts[1:]):
-        n = int(round((b - a) / period_s))
+        r = (b - a) / period_s
+        n = int(round(r))
+        if abs(r - n) > 0.25:
+            n = 1  # not clearly n whole cycles: left for the caller's consistency check
         for j in range(1, n):
             out.append(a + j * (b - a) / n)
         out.append(b)
