@@ -478,60 +478,63 @@ def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, ro
     nc = core.shape[0]
     J = np.zeros((n, 2))
     cand = th.copy()
+    uv = np.array([root_uv[0], root_uv[1]])
+    cuv = np.zeros(2)
     nd = 3 + nc  # u, v, each core angle, all core angles together
-    best_u = root_uv[0]
-    best_v = root_uv[1]
-
-    def_e = 0.0
+    e_best = 0.0
     for si in range(steps_px.shape[0]):
         sp = steps_px[si]
         sd = steps_deg[si]
         for it in range(8):
-            J[order[0], 0] = best_u
-            J[order[0], 1] = best_v
-            _place(J, th, order, parent, joint_off)
             if si == 0 and it == 0:  # later, the centre is the last pattern's best: its value is known
                 tagbox[0] += 1
-                def_e = _count(cost, mark, tagbox[0], pts, off, core, th, J) + prior(th, pred, lam, limited, parent,
-                                                                                    rel_min, rel_max, w0, w1, wrest, wk)
+                e_best = _core_cost(cost, mark, tagbox[0], pts, off, parent, joint_off, order, core, uv, th, J, pred,
+                                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk)
             bd = -1
             bs = 0.0
             for d in range(nd):
                 for sgn in range(2):
                     s = 1.0 if sgn == 0 else -1.0
-                    cu = best_u
-                    cv = best_v
                     for j in range(n):
                         cand[j] = th[j]
-                    if d == 0:
-                        cu += s * sp
-                    elif d == 1:
-                        cv += s * sp
-                    elif d < 2 + nc:
-                        cand[core[d - 2]] += s * sd
-                    else:
-                        for j in range(nc):
-                            cand[core[j]] += s * sd
-                    J[order[0], 0] = cu
-                    J[order[0], 1] = cv
-                    _place(J, cand, order, parent, joint_off)
+                    cuv[0] = uv[0]
+                    cuv[1] = uv[1]
+                    _core_move(d, s, sp, sd, core, cuv, cand)
                     tagbox[0] += 1
-                    e = _count(cost, mark, tagbox[0], pts, off, core, cand, J) + prior(cand, pred, lam, limited, parent,
-                                                                                        rel_min, rel_max, w0, w1, wrest, wk)
-                    if e < def_e - 1e-9:
-                        def_e = e
+                    e = _core_cost(cost, mark, tagbox[0], pts, off, parent, joint_off, order, core, cuv, cand, J, pred,
+                                   lam, limited, rel_min, rel_max, w0, w1, wrest, wk)
+                    if e < e_best - 1e-9:
+                        e_best = e
                         bd = d
                         bs = s
             if bd < 0:
                 break
-            if bd == 0:
-                best_u += bs * sp
-            elif bd == 1:
-                best_v += bs * sp
-            elif bd < 2 + nc:
-                th[core[bd - 2]] += bs * sd
-            else:
-                for j in range(nc):
-                    th[core[j]] += bs * sd
-    root_uv[0] = best_u
-    root_uv[1] = best_v
+            _core_move(bd, bs, sp, sd, core, uv, th)
+    root_uv[0] = uv[0]
+    root_uv[1] = uv[1]
+
+
+@njit(cache=True, nogil=True)
+def _core_move(d, s, sp, sd, core, uv, th):
+    """Move ``d`` of :func:`search_core` by ``s`` steps: the root along u or v, one core angle, or
+    all of them together."""
+    nc = core.shape[0]
+    if d == 0:
+        uv[0] += s * sp
+    elif d == 1:
+        uv[1] += s * sp
+    elif d < 2 + nc:
+        th[core[d - 2]] += s * sd
+    else:
+        for j in range(nc):
+            th[core[j]] += s * sd
+
+
+@njit(cache=True, nogil=True)
+def _core_cost(cost, mark, tag, pts, off, parent, joint_off, order, core, uv, th, J, pred, lam, limited, rel_min,
+               rel_max, w0, w1, wrest, wk):
+    J[order[0], 0] = uv[0]
+    J[order[0], 1] = uv[1]
+    _place(J, th, order, parent, joint_off)
+    return _count(cost, mark, tag, pts, off, core, th, J) + prior(th, pred, lam, limited, parent, rel_min, rel_max,
+                                                                 w0, w1, wrest, wk)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 # Names resolve on first use (PEP 562): the dynamics pull in scipy, and ``poolcap --help`` or a
 # command that only reads files should not wait for it.
+from .._lazy import lazy_attributes
+
 _WHERE = {
     "Project": "project", "load_project": "project", "Swimmer": "dynamics", "FluidModel": "fluid",
     "simulate": "simulate", "Result": "simulate", "BodyGeometry": "files", "JointMotion": "files",
@@ -25,12 +27,4 @@ _WHERE = {
 }
 __all__ = list(_WHERE)
 
-
-def __getattr__(name: str):
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _WHERE)

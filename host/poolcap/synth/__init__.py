@@ -11,16 +11,10 @@ recorded V4L2 stream (:mod:`poolcap.v4l2rec`) plus a ground-truth file (:mod:`.t
 
 # Names resolve on first use (PEP 562): the renderer pulls in scipy, which ``poolcap --help``
 # and the light commands should not wait for.
+from .._lazy import lazy_attributes
+
 _WHERE = {"SceneConfig": "render", "iter_frames": "render", "render_scene": "render", "Truth": "truth",
           "load": "truth"}
 __all__ = list(_WHERE)
 
-
-def __getattr__(name: str):
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _WHERE)
