@@ -152,17 +152,25 @@ def _coupled(th, J, seg, c, d, joint_off, distal_local, out):
 
 
 @njit(cache=True, nogil=True)
+def _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th):
+    """The joints of pose ``th``, with the subtree ``members`` taken out of the cover (it is the
+    part being searched: its own pixels must count, not hide)."""
+    J = np.zeros((th.shape[0], 2))
+    J[order[0], 0] = root_uv[0]
+    J[order[0], 1] = root_uv[1]
+    _place(J, th, order, parent, joint_off)
+    render(cover, mark, pts_f, off_f, members, th, J, -1)
+    return J
+
+
+@njit(cache=True, nogil=True)
 def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f, off_f, parent, joint_off, distal_local,
                    order, members, main_child, root_uv, th, pred, half_range, coarse_step, fine_only, coupled,
                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk):
     """Angle of ``members[0]`` (its subtree follows); ``th`` is updated in place."""
     n = th.shape[0]
     seg = members[0]
-    J = np.zeros((n, 2))
-    J[order[0], 0] = root_uv[0]
-    J[order[0], 1] = root_uv[1]
-    _place(J, th, order, parent, joint_off)
-    render(cover, mark, pts_f, off_f, members, th, J, -1)
+    J = _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
     cand = th.copy()
     best = th.copy()
@@ -398,11 +406,7 @@ def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, pare
     n = th.shape[0]
     seg = members[0]
     child = child_members[0]
-    J = np.zeros((n, 2))
-    J[order[0], 0] = root_uv[0]
-    J[order[0], 1] = root_uv[1]
-    _place(J, th, order, parent, joint_off)
-    render(cover, mark, pts_f, off_f, members, th, J, -1)
+    J = _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
     cand = th.copy()
     K = out_e.shape[0]
