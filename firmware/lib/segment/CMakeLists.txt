@@ -10,6 +10,8 @@ add_library(poolcap_segment
   src/maskcodec.cpp
   src/decode.cpp
   src/model.cpp
+  src/mog2_simd.cpp
+  src/cnt_simd.cpp
   src/striped_model.cpp
   src/cleanup.cpp
   src/surface.cpp
@@ -27,6 +29,8 @@ add_executable(poolcap_segment_tests
   tests/test_cleanup.cpp
   tests/test_pipeline.cpp
   tests/test_model.cpp
+  tests/test_mog2_simd.cpp
+  tests/test_cnt_simd.cpp
 )
 target_include_directories(poolcap_segment_tests PRIVATE src)
 target_link_libraries(poolcap_segment_tests PRIVATE poolcap_segment PkgConfig::TURBOJPEG

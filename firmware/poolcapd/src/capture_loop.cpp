@@ -1,6 +1,13 @@
 #include "capture_loop.h"
 
+#include <pthread.h>
+
+#include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 
@@ -36,7 +43,21 @@ std::string CaptureLoop::last_error() const {
   return last_error_;
 }
 
+// The capture thread does little per frame (dequeue, copy, requeue) but must never be late: a
+// buffer not handed back in time is a frame the driver drops. Decoding and the model run on the
+// segmenter's workers at the default priority; this thread asks for a little more (nice -5, per
+// thread on Linux), so on a busy CPU it preempts them. Without the privilege (CAP_SYS_NICE or
+// RLIMIT_NICE, e.g. systemd LimitNICE=-5) it stays at the default: said once in the log.
+static void raise_capture_priority() {
+  errno = 0;
+  const int now = getpriority(PRIO_PROCESS, 0);
+  if (errno != 0 || now <= -5) return;
+  if (setpriority(PRIO_PROCESS, 0, -5) != 0)  // `who` 0 on Linux = the calling thread
+    log_info(std::string("capture thread keeps the default priority (nice -5 refused: ") + std::strerror(errno) + ")");
+}
+
 void CaptureLoop::run() {
+  raise_capture_priority();
   std::unique_ptr<Capture> cam;
   SequenceTracker seq(true);
   std::string last_logged;
@@ -64,6 +85,9 @@ void CaptureLoop::run() {
         }
         continue;
       }
+      // Named after the open: a thread the driver side starts meanwhile (the replay device's pacer
+      // in tests) keeps the default name, so top -H and perf tell the two apart.
+      pthread_setname_np(pthread_self(), "pcd-capture");
       last_logged.clear();
       set_error("");
       seq.reset();

@@ -26,6 +26,7 @@ struct Config {
   bool auto_surface = false;
   int history = 500;
   double var_threshold = 16.0;
+  int mixtures = 3;  // MOG2 Gaussians per pixel: 3 scores as 5 on the crawl scene, 30 % cheaper (lib/segment README)
   double learning_rate_idle = -1.0;
   double learning_rate_recording = 0.0005;
   int warmup_frames = 30;
@@ -36,6 +37,7 @@ struct Config {
   double bubble_max_area_fraction = 0.01;
   double bubble_contrast = 4.0;  // bubbles are 7–17 grey levels brighter than their ring on blue (lib/segment README)
   int workers = 0;
+  int model_threads = 0;
   int queue_capacity = 32;
   bool mask_zstd = false;
 

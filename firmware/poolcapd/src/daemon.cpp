@@ -57,6 +57,7 @@ Daemon::~Daemon() {
 // run() reads as the daemon's table of contents.
 int Daemon::run() {
   recover_sessions();
+  synced_ = all_sessions_acknowledged(cfg_.store_root);
   token_ = ensure_sync_token(cfg_.state_dir);
   setup_signals();
   control_.listen(cfg_.control_socket);
@@ -360,7 +361,7 @@ void Daemon::update_status_views() {
   d.recording = es.state == "recording";
   d.error = d.camera_missing || d.disk_low;
   d.athlete = athlete_;
-  d.synced = all_sessions_acknowledged(cfg_.store_root);
+  d.synced = synced_;
   if (d != shown_) {
     shown_ = d;
     for (auto& t : triggers_) t->set_status(d);
@@ -380,7 +381,9 @@ void Daemon::update_load() {
   unsigned ncpu = std::max(1u, std::thread::hardware_concurrency());
   LoadReport L;
   L.load = double(cpu - load_cpu_ns_) / double(wall) / ncpu;
-  uint64_t model_ns = (ss.model_ns - load_seg_.model_ns) + (ss.cleanup_ns - load_seg_.cleanup_ns) + (ss.encode_ns - load_seg_.encode_ns);
+  // The one stage that must run in order (one frame at a time) is the background model; clean-up
+  // and encoding run on any worker.
+  uint64_t model_ns = ss.model_ns - load_seg_.model_ns;
   L.model_thread_busy = double(model_ns) / double(wall);
   if (df <= 0) {  // idle (no camera, or the stream paused): keep the last per-frame costs
     L.ms_per_frame_decode = load_.ms_per_frame_decode, L.ms_per_frame_model = load_.ms_per_frame_model;
@@ -406,7 +409,7 @@ void Daemon::update_load() {
   if (L.load > cfg_.load_warn)
     w << "CPU load " << L.load << " of " << ncpu << " cores exceeds daemon.load_warn " << cfg_.load_warn;
   else if (L.model_thread_busy > 0.9)
-    w << "the background-model thread is busy " << int(L.model_thread_busy * 100) << "% of one core";
+    w << "the in-order background model is busy " << int(L.model_thread_busy * 100) << "% of one core";
   else if (ss.queued > size_t(cfg_.queue_capacity) * 3 / 4)
     w << "the segmenter queue is " << ss.queued << " of " << cfg_.queue_capacity;
   if (!w.str().empty()) {
@@ -430,6 +433,7 @@ void Daemon::update_load() {
 
 void Daemon::on_status_timer() {
   update_load();
+  synced_ = all_sessions_acknowledged(cfg_.store_root);
   update_status_views();
   EngineStatus es = engine_->status();
   RecorderStatus rs = recorder_->status();
@@ -492,6 +496,7 @@ nlohmann::json Daemon::status_json() {
       {"disk", {{"free_bytes", recorder_->free_bytes()}, {"reserve_bytes", cfg_.reserve_mb << 20}, {"low", es.disk_low}}},
       {"athlete", athlete_},
       {"last_stop_reason", es.last_stop_reason},
+      {"synced", synced_},
       {"recovered_at_start", recovered_},
   };
   if (!rs.session.empty())

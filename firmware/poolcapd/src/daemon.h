@@ -96,6 +96,9 @@ class Daemon
   LoadReport load_;
   int64_t last_load_warning_ns_ = 0;
   std::string last_notify_status_;
+  // Every complete session acknowledged by the laptop (<session>/.acked): the box's LINK LED and
+  // status "synced". Refreshed on the status timer, not on every loop turn (it lists the store).
+  bool synced_ = true;
 
 #ifdef POOLCAP_HAVE_TRIGGER
   std::vector<std::unique_ptr<Trigger>> triggers_;

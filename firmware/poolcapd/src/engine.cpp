@@ -1,5 +1,6 @@
 #include "engine.h"
 
+#include <pthread.h>
 #include <time.h>
 
 #include <algorithm>
@@ -31,7 +32,7 @@ uint32_t fourcc_value(const std::string& s) {
 Engine::Engine(const Config& cfg, const segment::Config& seg_cfg, Recorder& recorder, std::function<void(Reply&&)> reply)
     : cfg_(cfg), seg_cfg_(seg_cfg), recorder_(recorder), reply_(std::move(reply)) {
   seg_ = std::make_unique<segment::Pipeline>(seg_cfg_);
-  // Results come back on the segmenter's model thread, in submission order; hand them over.
+  // Results come back on one of the segmenter's workers, in submission order; hand them over.
   seg_->set_callback([this](segment::Result&& r) { inbox_.push(EngineItem(std::move(r))); });
 }
 
@@ -39,7 +40,10 @@ Engine::~Engine() { stop(); }
 
 void Engine::start() {
   running_ = true;
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "pcd-engine");  // for top -H and perf
+    run();
+  });
 }
 
 void Engine::stop() {

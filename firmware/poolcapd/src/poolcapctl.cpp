@@ -102,6 +102,8 @@ static void print_human(const std::string& cmd, const json& r) {
     auto d = r["disk"];
     std::printf("disk:       %.0f MiB free (reserve %.0f MiB)%s\n", d.value("free_bytes", 0.0) / 1048576.0,
                 d.value("reserve_bytes", 0.0) / 1048576.0, d.value("low", false) ? " LOW" : "");
+    std::printf("synced:     %s\n", r.value("synced", false) ? "yes, every session acknowledged by the laptop"
+                                                               : "no, sessions wait for the laptop");
     if (r["session"].is_object())
       std::printf("session:    %s, %llu frames, %llu dropped\n", r["session"].value("name", "").c_str(),
                   (unsigned long long)r["session"].value("frames", 0ull), (unsigned long long)r["session"].value("drops", 0ull));

@@ -1,5 +1,7 @@
 #include "recorder.h"
 
+#include <pthread.h>
+
 #include <sys/statvfs.h>
 #include <time.h>
 
@@ -23,7 +25,10 @@ Recorder::~Recorder() { stop(); }
 
 void Recorder::start() {
   running_ = true;
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "pcd-store");  // for top -H and perf
+    run();
+  });
 }
 
 void Recorder::stop() {

@@ -16,6 +16,7 @@ segment::Config segment_config(const Config& c) {
   s.auto_surface = c.auto_surface;
   s.history = c.history;
   s.var_threshold = c.var_threshold;
+  s.mixtures = c.mixtures;
   s.learning_rate_idle = c.learning_rate_idle;
   s.learning_rate_recording = c.learning_rate_recording;
   s.warmup_frames = c.warmup_frames;
@@ -27,6 +28,7 @@ segment::Config segment_config(const Config& c) {
   s.bubble_max_area_fraction = c.bubble_max_area_fraction;
   s.bubble_contrast = c.bubble_contrast;
   s.workers = c.workers;
+  s.model_threads = c.model_threads;
   s.queue_capacity = size_t(c.queue_capacity);
   s.zstd = c.mask_zstd;
   s.encode = true;

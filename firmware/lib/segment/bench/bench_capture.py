@@ -4,8 +4,9 @@ For each case (1920x1080 at 60 fps with MOG2, 1280x720 at 120 fps with CNT, and 
 120 fps with the default MOG2, whose line closes the run):
 
 1. ``poolcap-segbench --baseline-only`` on the recording: the **floor** (libjpeg-turbo's scaled
-   decode of every frame, nothing else) and the **naive** pipeline (full decode, cvtColor, MOG2 at
-   full size), CPU from getrusage;
+   decode of every frame, nothing else; median of 5 passes, measured before and after step 2 and
+   averaged) and the **naive** pipeline (full decode, cvtColor, MOG2 at full size), CPU from
+   getrusage;
 2. **ours**: the real poolcapd under the replay device (LD_PRELOAD), the recording looped and
    paced by its timestamps, recording for BENCH_SECONDS (default 60) after a poolcapctl start;
    CPU of the daemon process from /proc/PID/stat (utime + stime: the times() accounting) over
@@ -58,40 +59,75 @@ def proc_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
 
 
-def baseline(build: Path, stem: Path) -> dict[str, str]:
+def thread_cpu_s(pid: int) -> dict[str, float]:
+    """CPU seconds per thread kind: poolcapd names its threads (pcd-capture, pcd-engine,
+    pcd-store, seg-worker); the main thread has the pid; an unnamed other thread is the replay
+    device's pacer, the stand-in for the camera (its driver runs in the kernel on a device)."""
+    out: dict[str, float] = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            raw = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+        except OSError:
+            continue
+        name = raw[raw.index("(") + 1:raw.rindex(")")]
+        f = raw.rsplit(")", 1)[1].split()
+        kind = "main" if int(tid) == pid else ("camera" if name == "poolcapd" else name)
+        out[kind] = out.get(kind, 0.0) + (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    return out
+
+
+def baseline(build: Path, stem: Path, naive_frames: int = 300) -> dict[str, str]:
     out = subprocess.run([str(build / "lib/segment/poolcap-segbench"), str(stem.with_suffix(".v4l2rec")),
-                          "--baseline-only"], check=True, capture_output=True, text=True).stdout
+                          "--baseline-only", "--naive-frames", str(naive_frames)],
+                         check=True, capture_output=True, text=True).stdout
     return kv(out.strip().splitlines()[-1])
 
 
-def daemon_run(build: Path, stem: Path, model: str, seconds: float, size: str, fps: int) -> dict[str, float]:
+def daemon_run(build: Path, stem: Path, model: str, seconds: float, size: str, fps: int,
+               overrides: list[str]) -> dict[str, float]:
     from poolcapd_harness import Daemon, write_config
 
     w = int(size.split("x")[0])
     surface = f"0,{water_y(stem)} {w - 1},{water_y(stem)}"
+    sections = {"processing": {"model": model, "surface": surface}, "store": {"reserve_mb": 64},
+                "camera": {"size": size, "fps": fps, "retry_ms": 100}}
+    for o in overrides:  # --set section.key=value
+        key, value = o.split("=", 1)
+        sec, name = key.split(".", 1)
+        sections.setdefault(sec, {})[name] = value
     with tempfile.TemporaryDirectory(prefix="bench-capture-") as tmp:
         root = Path(tmp)
-        conf = write_config(root / "poolcapd.conf", root, processing={"model": model, "surface": surface},
-                            store={"reserve_mb": 64}, camera={"size": size, "fps": fps, "retry_ms": 100})
+        conf = write_config(root / "poolcapd.conf", root, **sections)
         d = Daemon(build, root, stem.with_suffix(".v4l2rec"), conf, pace="timestamps", loop="1")
         try:
             d.wait_camera()
             time.sleep(2.0)  # past warm-up, the pre-trigger ring full
             d.ctl("start", "--athlete", "bench")
             s0, c0, t0 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
+            th0 = thread_cpu_s(d.proc.pid)
             time.sleep(seconds)
             s1, c1, t1 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
+            th1 = thread_cpu_s(d.proc.pid)
             d.ctl("stop")
         finally:
             d.stop()
     frames = s1["frames_in"] - s0["frames_in"]
-    lost = sum(s1[k] - s0[k] for k in ("drops", "overruns", "not_segmented"))
+    losses = {k: s1[k] - s0[k] for k in ("drops", "overruns", "not_segmented")}
+    lost = losses["drops"] + losses["not_segmented"]  # drops = sequence gaps + overruns (engine.cpp)
     segmented = frames - (s1["not_segmented"] - s0["not_segmented"])
-    ms = s1["cpu"]["ms_per_frame"]
+    # Per-stage CPU per frame over the measured window, from the daemon's cumulative counters
+    # (cpu.ms_per_frame_since_start); cpu.ms_per_frame would be the last status period only.
+    a, b = s0["cpu"]["ms_per_frame_since_start"], s1["cpu"]["ms_per_frame_since_start"]
+    ms = {}
+    for k in ("capture", "decode", "model", "cleanup", "encode", "engine", "store"):
+        na, nb = (a["segmented"], b["segmented"]) if k in ("decode", "model", "cleanup", "encode") else (a["frames"], b["frames"])
+        ms[k] = round((b[k] * nb - a[k] * na) / max(1, nb - na), 3)
     # CPU per frame that went all the way through (a refused frame costs only capture and store,
     # so dividing by every frame received would flatter a pipeline that drops).
+    threads = {f"thread_{k}": round(1e3 * (th1.get(k, 0.0) - v) / max(1, segmented), 3) for k, v in th0.items()}
     return {"fps_in": frames / (t1 - t0), "fps_out": segmented / (t1 - t0), "dropped": lost,
-            "cpu_ms": 1e3 * (c1 - c0) / max(1, segmented), "stages": ms, "via": "poolcapd"}
+            "cpu_ms": 1e3 * (c1 - c0) / max(1, segmented), "stages": {**ms, **losses, **threads},
+            "camera_ms": threads.get("thread_camera", 0.0), "via": "poolcapd"}
 
 
 def library_run(build: Path, stem: Path, model: str, seconds: float, fps: int) -> dict[str, float]:
@@ -109,6 +145,10 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=float(os.environ.get("BENCH_SECONDS", 60)))
     ap.add_argument("--build", type=Path, default=Path(os.environ.get("POOLCAP_BUILD", ROOT / "build")))
     ap.add_argument("--library", action="store_true", help="measure the library harness, not poolcapd")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a poolcapd config key (experiments; the defaults are what is measured)")
+    ap.add_argument("--cases", default="capture-1080p60,capture-cnt,capture",
+                    help="comma-separated subset of the cases, for quick experiments")
     args = ap.parse_args()
     build = args.build.resolve()
     cache = build / "bench-capture"
@@ -118,16 +158,25 @@ def main() -> int:
     cases = [("capture-1080p60", render(cache / "crawl1080", "1920x1080", 60), 60, "mog2"),
              ("capture-cnt", render(cache / "crawl720", "1280x720", 120), 120, "cnt"),
              ("capture", render(cache / "crawl720", "1280x720", 120), 120, "mog2")]
+    cases = [c for c in cases if c[0] in args.cases.split(",")]
     for name, stem, fps, model in cases:
         print(f"bench-capture: {name}: {model}, {fps} fps, {args.seconds:g} s", file=sys.stderr)
         base = baseline(build, stem)
         if have_daemon and not args.library:
-            r = daemon_run(build, stem, model, args.seconds, base["source"], fps)
+            r = daemon_run(build, stem, model, args.seconds, base["source"], fps, args.set)
         else:
             r = library_run(build, stem, model, args.seconds, fps)
-        floor, naive = float(base["floor_ms"]), float(base["naive_ms"])
+        # The floor again after our window (the machine is shared): the mean of the two medians.
+        after = baseline(build, stem, naive_frames=1)
+        floor = 0.5 * (float(base["floor_ms"]) + float(after["floor_ms"]))
+        naive = float(base["naive_ms"])
         stages = " ".join(f"{k}={v}" for k, v in r["stages"].items())
-        print(f"stages-{name}: {stages} floor_ms={floor:.3f} naive_ms={naive:.3f}")
+        # The replay device's pacer runs inside poolcapd's process (it is the camera): shown, and
+        # the ratio without it, but the headline keeps it in (conservative).
+        cam = r.get("camera_ms", 0.0)
+        print(f"stages-{name}: {stages} floor_ms={floor:.3f} (before {base['floor_ms']}, after "
+              f"{after['floor_ms']}) naive_ms={naive:.3f} floor_ratio_without_camera_standin="
+              f"{(r['cpu_ms'] - cam) / floor:.2f}")
         print(f"{name}: fps_in={r['fps_in']:.1f} fps_out={r['fps_out']:.1f} dropped={r['dropped']} "
               f"cpu_ms_per_frame={r['cpu_ms']:.3f} floor_ratio={r['cpu_ms'] / floor:.2f} "
               f"naive_ratio={naive / r['cpu_ms']:.2f} model={model} source={base['source']}@{fps} "

@@ -4,6 +4,7 @@
 //
 //   poolcap-segbench REC.v4l2rec [--seconds 60] [--fps 120] [--model mog2] [--size 640x360]
 //                    [--workers 0] [--naive-frames 300] [--surface-y ROW] [--baseline-only]
+//                    [--floor-passes 5]
 //
 // The pipeline pass is paced: frame k is submitted at start + k/fps (the recording is looped
 // when it is shorter than --seconds), as a camera would deliver it; a refused submit() is a drop.
@@ -18,6 +19,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -39,7 +41,7 @@ double cpu_s() {
   std::fprintf(stderr,
                "poolcap-segbench: %s\nusage: poolcap-segbench REC.v4l2rec [--seconds 60] [--fps 120] "
                "[--model mog2|knn|cnt|gsoc] [--size 640x360] [--workers N] [--naive-frames 300]\n"
-               "       [--surface-y ROW] [--baseline-only]\n",
+               "       [--surface-y ROW] [--baseline-only] [--floor-passes N]\n",
                why.c_str());
   std::exit(2);
 }
@@ -102,6 +104,7 @@ int main(int argc, char** argv) {
   int pw = 640, ph = 360, workers = 0;
   size_t naive_frames = 300;
   double surface_y = -1;  // horizontal water line in camera pixels (-1: none)
+  int floor_passes = 5;
   bool baseline_only = false;  // floor and naive only (the daemon bench measures the pipeline)
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -116,6 +119,7 @@ int main(int argc, char** argv) {
     else if (a == "--naive-frames") naive_frames = size_t(std::atol(val().c_str()));
     else if (a == "--surface-y") surface_y = std::atof(val().c_str());
     else if (a == "--baseline-only") baseline_only = true;
+    else if (a == "--floor-passes") floor_passes = std::atoi(val().c_str());
     else if (a == "--size") {
       std::string v = val();
       if (std::sscanf(v.c_str(), "%dx%d", &pw, &ph) != 2) usage("--size " + v + ": write WxH");
@@ -144,11 +148,17 @@ int main(int argc, char** argv) {
       throw std::runtime_error(path + ": the benchmark needs an MJPEG recording");
 
     cv::setNumThreads(1);  // the same for every pass; the pipeline does its own threading
-    const double floor = floor_ms(frames, int(fmt.width), int(fmt.height), {pw, ph});
+    // The floor is the median of several passes over the frames: on a shared machine one pass
+    // can land on a busy moment and flatter (or hurt) every ratio computed from it.
+    std::vector<double> floors;
+    for (int k = 0; k < std::max(1, floor_passes); ++k)
+      floors.push_back(floor_ms(frames, int(fmt.width), int(fmt.height), {pw, ph}));
+    std::sort(floors.begin(), floors.end());
+    const double floor = floors[floors.size() / 2];
     const double naive = naive_ms(frames, std::max<size_t>(naive_frames, 1));
     if (baseline_only) {
-      std::printf("baseline: floor_ms=%.3f naive_ms=%.3f frames=%zu source=%ux%u\n", floor, naive,
-                  frames.size(), fmt.width, fmt.height);
+      std::printf("baseline: floor_ms=%.3f floor_min_ms=%.3f floor_max_ms=%.3f naive_ms=%.3f frames=%zu source=%ux%u\n",
+                  floor, floors.front(), floors.back(), naive, frames.size(), fmt.width, fmt.height);
       return 0;
     }
 

@@ -37,17 +37,23 @@ double contrast_to_ring(const cv::Mat& image, const cv::Mat& fg,
 Cleaner::Cleaner(const Config& cfg)
     : cfg_(cfg), open_k_(disc(cfg.open_radius)), close_k_(disc(cfg.close_radius)) {}
 
-CleanupReport Cleaner::run(cv::Mat& fg, const cv::Mat& image, const cv::Mat& water,
-                           const cv::Mat& background) {
+CleanupReport Cleaner::run(cv::Mat& fg_full, const cv::Mat& image, const cv::Mat& water,
+                           const cv::Mat& background, int top) {
   CleanupReport rep;
+  // Work on the rows from `top` up, plus a margin of zero rows: opening reaches r_open rows up,
+  // closing's dilation r_close more and its erosion looks r_close further; OpenCV ignores the
+  // border in both, so with that margin the view gives exactly the full image's result.
+  const int margin = cfg_.open_radius + 2 * cfg_.close_radius + 1;
+  const int y0 = std::clamp(top - margin, 0, fg_full.rows);
+  cv::Mat fg = fg_full.rowRange(y0, fg_full.rows);
   // 1. Above the surface is background.
-  if (!water.empty()) cv::bitwise_and(fg, water, fg);
+  if (!water.empty()) cv::bitwise_and(fg, water.rowRange(y0, water.rows), fg);
   // 2. Pixel bubble rule: brighter than the background by more than the contrast.
   if (cfg_.bubble_pixel_rule && !background.empty()) {
     cv::Mat img_f;
     image.convertTo(img_f, CV_32F);
     cv::Mat bright = img_f > (background + cfg_.bubble_pixel_contrast);
-    fg.setTo(0, bright);
+    fg.setTo(0, bright.rowRange(y0, bright.rows));
   }
   // 3. Morphology: opening removes speckle, closing fills pin holes along the body.
   if (!open_k_.empty()) cv::morphologyEx(fg, fg, cv::MORPH_OPEN, open_k_);
@@ -57,11 +63,12 @@ CleanupReport Cleaner::run(cv::Mat& fg, const cv::Mat& image, const cv::Mat& wat
   // a fraction of a full labelling pass on a sparse mask, and the rules only need area, box and
   // the pixels of the few small candidates.
   contours_.clear();
-  cv::findContours(fg, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  cv::findContours(fg, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, cv::Point(0, y0));
+  // (contours in full-frame coordinates: the bubble rings and the erasing below use the full mask)
   const int n = int(contours_.size());
   rep.components = n;
   if (n > 0) {
-    const double area_all = double(fg.total());
+    const double area_all = double(fg_full.total());
     const double min_area = cfg_.min_area_fraction * area_all;
     const double bubble_max = cfg_.bubble_max_area_fraction * area_all;
     areas_.resize(size_t(n));
@@ -78,19 +85,19 @@ CleanupReport Cleaner::run(cv::Mat& fg, const cv::Mat& image, const cv::Mat& wat
         remove = true;
         ++rep.removed_small;
       } else if (i != largest && cfg_.remove_bubbles && area <= bubble_max &&
-                 contrast_to_ring(image, fg, c, cv::boundingRect(c)) >= cfg_.bubble_contrast) {
+                 contrast_to_ring(image, fg_full, c, cv::boundingRect(c)) >= cfg_.bubble_contrast) {
         remove = true;
         ++rep.removed_bubbles;
       } else if (i != largest && cfg_.keep_largest_only) {
         remove = true;
         ++rep.removed_other;
       }
-      if (remove) cv::drawContours(fg, contours_, i, cv::Scalar(0), cv::FILLED, cv::LINE_8);
+      if (remove) cv::drawContours(fg_full, contours_, i, cv::Scalar(0), cv::FILLED, cv::LINE_8);
     }
   }
   const int count = cv::countNonZero(fg);
-  rep.fg_fraction = double(count) / double(fg.total());
-  rep.bbox = count ? cv::boundingRect(fg) : cv::Rect();
+  rep.fg_fraction = double(count) / double(fg_full.total());
+  rep.bbox = count ? cv::boundingRect(fg) + cv::Point(0, y0) : cv::Rect();
   return rep;
 }
 

@@ -24,9 +24,10 @@ class Cleaner {
   explicit Cleaner(const Config& cfg);
   // fg: CV_8UC1 0/255, modified in place. image: the channel the model saw. water: 255 where
   // pixels may be foreground (empty: everywhere). background: CV_32FC1 estimate for the pixel
-  // bubble rule (empty: rule skipped).
+  // bubble rule (empty: rule skipped). top: rows above it are known to be 0 in fg (the model
+  // never saw them): morphology and the component search skip them, with the same result.
   CleanupReport run(cv::Mat& fg, const cv::Mat& image, const cv::Mat& water,
-                    const cv::Mat& background);
+                    const cv::Mat& background, int top = 0);
 
  private:
   Config cfg_;

@@ -12,6 +12,7 @@ const char* to_string(Model m) {
     case Model::KNN: return "knn";
     case Model::CNT: return "cnt";
     case Model::GSOC: return "gsoc";
+    case Model::MOG2_OPENCV: return "mog2-opencv";
   }
   return "?";
 }
@@ -26,10 +27,10 @@ const char* to_string(Channel c) {
 }
 
 Model parse_model(const std::string& name) {
-  for (Model m : {Model::MOG2, Model::KNN, Model::CNT, Model::GSOC})
+  for (Model m : {Model::MOG2, Model::KNN, Model::CNT, Model::GSOC, Model::MOG2_OPENCV})
     if (name == to_string(m)) return m;
   throw std::invalid_argument("unknown segmentation model '" + name +
-                              "': choose one of mog2, knn, cnt, gsoc");
+                              "': choose one of mog2, knn, cnt, gsoc, mog2-opencv");
 }
 
 Channel parse_channel(const std::string& name) {

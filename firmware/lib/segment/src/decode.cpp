@@ -2,6 +2,7 @@
 
 #include <turbojpeg.h>
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <array>
@@ -45,15 +46,53 @@ void FrameDecoder::fit(const cv::Mat& channel, cv::Mat& out) {
 }
 
 namespace {
-// B = Y + 1.772 (Cb - 128) (JFIF), saturated: one vectorised pass once Cb is brought up to the
-// luma plane's size by sample replication (what libjpeg's own "fast upsampling" does).
+// B = Y + 1.772 (Cb - 128) (JFIF), saturated, with Cb replicated to the luma grid (what libjpeg's
+// own "fast upsampling" does). One pass in 16-bit fixed point for chroma at half width (4:2:2,
+// 4:2:0: the UVC cameras' layouts) or full width (4:4:4): 1.772 d is
+// round(mul_hi(8 d, 29032) / 2), 29032 / 2^14 = 1.77197, within 0.5 grey level of the exact
+// product for every d. Other layouts: a resize and OpenCV's weighted sum.
 void blue_from_planes(const cv::Mat& y, const cv::Mat& cb, cv::Mat& cb_up, cv::Mat& out) {
-  const cv::Mat* c = &cb;
-  if (cb.size() != y.size()) {
-    cv::resize(cb, cb_up, y.size(), 0, 0, cv::INTER_NEAREST);
-    c = &cb_up;
+  const int w = y.cols, h = y.rows;
+  const bool half_w = cb.cols == (w + 1) / 2, full_w = cb.cols == w;
+  const int vsub = cb.rows == h ? 1 : cb.rows == (h + 1) / 2 ? 2 : 0;
+  if (!(half_w || full_w) || vsub == 0) {
+    const cv::Mat* c = &cb;
+    if (cb.size() != y.size()) {
+      cv::resize(cb, cb_up, y.size(), 0, 0, cv::INTER_NEAREST);
+      c = &cb_up;
+    }
+    cv::addWeighted(y, 1.0, *c, 1.772, -1.772 * 128.0, out, CV_8U);
+    return;
   }
-  cv::addWeighted(y, 1.0, *c, 1.772, -1.772 * 128.0, out, CV_8U);
+  out.create(y.size(), CV_8UC1);
+  auto delta = [](int c) { return ((((c - 128) * 8 * 29032) >> 16) + 1) >> 1; };  // scalar twin
+  for (int r = 0; r < h; ++r) {
+    const uint8_t* py = y.ptr<uint8_t>(r);
+    const uint8_t* pc = cb.ptr<uint8_t>(r / vsub);
+    uint8_t* po = out.ptr<uint8_t>(r);
+    int x = 0;
+#if CV_SIMD128
+    const cv::v_int16x8 k128 = cv::v_setall_s16(128), kmul = cv::v_setall_s16(29032),
+                        one = cv::v_setall_s16(1);
+    for (; x + 16 <= w; x += 16) {
+      cv::v_int16x8 d0, d1;
+      if (half_w) {
+        const cv::v_int16x8 c = cv::v_reinterpret_as_s16(cv::v_load_expand(pc + x / 2)) - k128;
+        const cv::v_int16x8 d = cv::v_shr<1>(cv::v_mul_hi(cv::v_shl<3>(c), kmul) + one);
+        cv::v_zip(d, d, d0, d1);
+      } else {
+        const cv::v_int16x8 c0 = cv::v_reinterpret_as_s16(cv::v_load_expand(pc + x)) - k128;
+        const cv::v_int16x8 c1 = cv::v_reinterpret_as_s16(cv::v_load_expand(pc + x + 8)) - k128;
+        d0 = cv::v_shr<1>(cv::v_mul_hi(cv::v_shl<3>(c0), kmul) + one);
+        d1 = cv::v_shr<1>(cv::v_mul_hi(cv::v_shl<3>(c1), kmul) + one);
+      }
+      const cv::v_int16x8 y0 = cv::v_reinterpret_as_s16(cv::v_load_expand(py + x)) + d0;
+      const cv::v_int16x8 y1 = cv::v_reinterpret_as_s16(cv::v_load_expand(py + x + 8)) + d1;
+      cv::v_store(po + x, cv::v_pack_u(y0, y1));
+    }
+#endif
+    for (; x < w; ++x) po[x] = cv::saturate_cast<uint8_t>(py[x] + delta(pc[half_w ? x / 2 : x]));
+  }
 }
 }  // namespace
 

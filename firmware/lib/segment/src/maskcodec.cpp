@@ -4,6 +4,7 @@
 
 #include <zstd.h>
 
+#include <cstring>
 #include <string>
 
 namespace poolcap::segment {
@@ -34,14 +35,28 @@ uint64_t get_varint(const uint8_t*& p, const uint8_t* end, const char* what) {
 }
 
 // Run lengths of the row-major mask, alternating background/foreground, first run background.
+// Masks are long runs of 0 or 255: eight pixels at a time are skipped while they all continue
+// the current run (other non-zero values take the byte path, with the same result).
 std::vector<uint8_t> runs_of(const cv::Mat& mask) {
   std::vector<uint8_t> out;
   out.reserve(256);
   bool cur = false;
   uint64_t run = 0;
-  for (int y = 0; y < mask.rows; ++y) {
+  const bool flat = mask.isContinuous();
+  const int rows = flat ? 1 : mask.rows;
+  const size_t cols = flat ? mask.total() : size_t(mask.cols);
+  for (int y = 0; y < rows; ++y) {
     const uint8_t* row = mask.ptr<uint8_t>(y);
-    for (int x = 0; x < mask.cols; ++x) {
+    for (size_t x = 0; x < cols; ++x) {
+      if ((x & 7) == 0) {
+        const uint64_t same = cur ? ~uint64_t(0) : 0;
+        uint64_t word;
+        while (x + 8 <= cols && (std::memcpy(&word, row + x, 8), word == same)) {
+          run += 8;
+          x += 8;
+        }
+        if (x == cols) break;
+      }
       bool v = row[x] != 0;
       if (v != cur) {
         put_varint(out, run);

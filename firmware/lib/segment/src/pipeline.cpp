@@ -1,10 +1,15 @@
-// Pipeline: submit() -> workers decode -> reorder buffer -> model thread (background model, in
-// order) -> workers clean up and encode -> output reorder buffer -> results in submission order.
+// Pipeline: submit() -> workers decode -> reorder buffer -> background model (in order) ->
+// clean-up and encoding -> output reorder buffer -> results in submission order.
 //
-// Only the background model is sequential; everything per-frame-independent (decode, clean-up,
-// encoding) runs on the worker pool, which takes clean-up jobs before decode jobs so that frames
-// leave the pipeline as early as possible.
+// Only the background model is sequential. It has no thread of its own: the worker that puts
+// the next-in-order frame into the reorder buffer runs the model on it (and on any frames that
+// were waiting behind it), one worker at a time (`model_busy`), then cleans up and encodes its
+// last frame itself. A frame thus usually crosses no thread boundary inside the pipeline (each
+// hand-off is a wake-up and a cold cache); cleaning up earlier frames of a burst goes to the
+// other workers, which take clean-up jobs before decode jobs so frames leave early.
 #include <poolcap/segment.h>
+
+#include <pthread.h>
 
 #include "cleanup.h"
 #include "decode.h"
@@ -52,13 +57,14 @@ struct Decoded {
   std::string error;
 };
 
-// What the model thread hands to a worker for clean-up and encoding.
+// What the worker that ran the model hands on for clean-up and encoding.
 struct PostJob {
   Result result;      // sequence, timestamp, index, flags filled in
   cv::Mat image;      // the channel the model saw
   cv::Mat fg;         // raw model output, processing size
   cv::Mat water;      // shared, read-only
   cv::Mat background; // snapshot for the pixel bubble rule (empty when off)
+  int top = 0;        // rows above it the model did not see: 0 in fg
 };
 
 // Frames averaged before automatic surface detection runs.
@@ -71,7 +77,7 @@ struct Pipeline::Impl {
   cv::Size proc;  // fixed at the first submit()
 
   mutable std::mutex m;
-  std::condition_variable jobs_cv, model_cv, results_cv;
+  std::condition_variable jobs_cv, results_cv;
   std::deque<Job> jobs;
   std::deque<PostJob> post_jobs;
   ReorderBuffer<Decoded> reorder;
@@ -88,9 +94,9 @@ struct Pipeline::Impl {
   std::atomic<bool> reset{false};
 
   std::vector<std::thread> workers;
-  std::thread model_thread;
+  bool model_busy = false;  // a worker is running the model (guarded by m)
 
-  // model-thread state
+  // model state: touched only by the worker holding model_busy
   std::unique_ptr<StripedModel> model;
   int model_stripes = 1;
   uint64_t frames_seen = 0;
@@ -103,7 +109,8 @@ struct Pipeline::Impl {
   cv::Mat background;  // CV_32F, for the pixel bubble rule
 
   void worker_loop();
-  void model_loop();
+  void run_model(Cleaner& cleaner);
+  void post_process(PostJob& post, Cleaner& cleaner);
   PostJob model_step(Decoded&& d);
   void update_water(const Decoded& d);
   void set_water(const std::vector<cv::Point2f>& line);
@@ -118,10 +125,16 @@ Pipeline::Pipeline(Config cfg) : impl_(std::make_unique<Impl>()) {
   int n = I.cfg.workers > 0 ? I.cfg.workers : int(std::thread::hardware_concurrency());
   n = std::max(1, n);
   const int cores = std::max(1, int(std::thread::hardware_concurrency()));
-  I.model_stripes = I.cfg.model_threads > 0 ? I.cfg.model_threads : std::min(2, cores);
+  // MOG2 and CNT need a fraction of a core per frame (README "Cost"): one thread, no hand-offs.
+  // KNN and GSOC cost several times more: split over two cores when there are.
+  const bool cheap = I.cfg.model == Model::MOG2 || I.cfg.model == Model::CNT;
+  I.model_stripes = I.cfg.model_threads > 0 ? I.cfg.model_threads : cheap ? 1 : std::min(2, cores);
   I.model = std::make_unique<StripedModel>(I.cfg, I.model_stripes);
-  for (int i = 0; i < n; ++i) I.workers.emplace_back([this] { impl_->worker_loop(); });
-  I.model_thread = std::thread([this] { impl_->model_loop(); });
+  for (int i = 0; i < n; ++i)
+    I.workers.emplace_back([this] {
+      pthread_setname_np(pthread_self(), "seg-worker");  // for top -H and perf
+      impl_->worker_loop();
+    });
 }
 
 Pipeline::~Pipeline() {
@@ -130,10 +143,8 @@ Pipeline::~Pipeline() {
     impl_->stop = true;
   }
   impl_->jobs_cv.notify_all();
-  impl_->model_cv.notify_all();
   impl_->results_cv.notify_all();
   for (auto& t : impl_->workers) t.join();
-  impl_->model_thread.join();
 }
 
 bool Pipeline::submit(Payload payload, uint64_t sequence, int64_t timestamp_ns, uint32_t fourcc,
@@ -205,24 +216,7 @@ void Pipeline::Impl::worker_loop() {
       }
     }
     if (is_post) {
-      const uint64_t t0 = thread_cpu_ns();
-      Result& r = post.result;
-      CleanupReport rep = cleaner.run(post.fg, post.image, post.water, post.background);
-      r.mask = post.fg;
-      r.fg_fraction = rep.fg_fraction;
-      r.bbox = rep.bbox;
-      if (rep.bbox.area() == 0) r.flags |= kFlagEmpty;
-      if (rep.removed_bubbles > 0) r.flags |= kFlagBubblesRemoved;
-      const uint64_t t1 = thread_cpu_ns();
-      if (cfg.encode) r.encoded = encode_mask(r.mask, cfg.zstd);
-      const uint64_t t2 = thread_cpu_ns();
-      {
-        std::lock_guard<std::mutex> lk(m);
-        st.cleanup_ns += t1 - t0;
-        st.encode_ns += t2 - t1;
-      }
-      const uint64_t index = r.index;
-      deliver(index, std::move(r));
+      post_process(post, cleaner);
       continue;
     }
     const uint64_t t0 = thread_cpu_ns();
@@ -242,18 +236,25 @@ void Pipeline::Impl::worker_loop() {
       std::lock_guard<std::mutex> lk(m);
       reorder.put(d.index, std::move(d));
       st.decode_ns += cpu;
+      if (model_busy || !reorder.ready()) continue;  // another worker models; or a gap before us
+      model_busy = true;
     }
-    model_cv.notify_one();
+    run_model(cleaner);
   }
 }
 
-void Pipeline::Impl::model_loop() {
+// Called with model_busy taken. Models every frame that is next in order, hands all but the last
+// to the other workers for clean-up, and cleans up the last one here.
+void Pipeline::Impl::run_model(Cleaner& cleaner) {
+  std::optional<PostJob> mine;
   for (;;) {
     Decoded d;
     {
-      std::unique_lock<std::mutex> lk(m);
-      model_cv.wait(lk, [&] { return stop || reorder.ready(); });
-      if (stop) return;
+      std::lock_guard<std::mutex> lk(m);
+      if (stop || !reorder.ready()) {
+        model_busy = false;
+        break;
+      }
       d = std::move(*reorder.pop_next());
     }
     if (d.image.empty()) {  // decode error: no model step, straight out (in order)
@@ -267,12 +268,35 @@ void Pipeline::Impl::model_loop() {
       continue;
     }
     PostJob pj = model_step(std::move(d));
-    {
-      std::lock_guard<std::mutex> lk(m);
-      post_jobs.push_back(std::move(pj));
+    std::lock_guard<std::mutex> lk(m);
+    if (mine) {  // the frame before this one: to whichever worker is free
+      post_jobs.push_back(std::move(*mine));
+      jobs_cv.notify_one();
     }
-    jobs_cv.notify_one();
+    mine = std::move(pj);
   }
+  if (mine) post_process(*mine, cleaner);
+}
+
+void Pipeline::Impl::post_process(PostJob& post, Cleaner& cleaner) {
+  const uint64_t t0 = thread_cpu_ns();
+  Result& r = post.result;
+  CleanupReport rep = cleaner.run(post.fg, post.image, post.water, post.background, post.top);
+  r.mask = post.fg;
+  r.fg_fraction = rep.fg_fraction;
+  r.bbox = rep.bbox;
+  if (rep.bbox.area() == 0) r.flags |= kFlagEmpty;
+  if (rep.removed_bubbles > 0) r.flags |= kFlagBubblesRemoved;
+  const uint64_t t1 = thread_cpu_ns();
+  if (cfg.encode) r.encoded = encode_mask(r.mask, cfg.zstd);
+  const uint64_t t2 = thread_cpu_ns();
+  {
+    std::lock_guard<std::mutex> lk(m);
+    st.cleanup_ns += t1 - t0;
+    st.encode_ns += t2 - t1;
+  }
+  const uint64_t index = r.index;
+  deliver(index, std::move(r));
 }
 
 void Pipeline::Impl::set_water(const std::vector<cv::Point2f>& line) {
@@ -329,7 +353,8 @@ PostJob Pipeline::Impl::model_step(Decoded&& d) {
   // (recording may start right after the camera opened); then recording slows it down.
   const bool rec = d.recording && frames_seen >= uint64_t(cfg.warmup_frames);
   const double lr = rec ? cfg.learning_rate_recording : cfg.learning_rate_idle;
-  pj.fg = cv::Mat::zeros(proc, CV_8UC1);
+  pj.fg.create(proc, CV_8UC1);  // a fresh mask per frame: the result owns it
+  pj.fg.rowRange(0, model_top).setTo(0);  // the model writes the rest
   cv::Mat roi_fg = pj.fg.rowRange(model_top, proc.height);
   const uint64_t t_apply = thread_cpu_ns();
   // The stripes' CPU (this thread's and the helpers') replaces this thread's share of the call.
@@ -346,6 +371,7 @@ PostJob Pipeline::Impl::model_step(Decoded&& d) {
   }
   pj.image = std::move(d.image);
   pj.water = water;
+  pj.top = model_top;
   const uint64_t t1 = thread_cpu_ns();
   std::lock_guard<std::mutex> lk(m);
   st.model_ns += t1 - t0;

@@ -9,6 +9,14 @@ uint64_t thread_cpu_ns() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return uint64_t(ts.tv_sec) * 1000000000ull + uint64_t(ts.tv_nsec);
 }
+
+// `out` is a view into the caller's full mask, of the image's size: the models write into it in
+// place (their create() is a no-op on a matching view); copied only if a model reallocated.
+void apply_into(BackgroundModel& model, const cv::Mat& image, const cv::Mat& out, double lr) {
+  cv::Mat fg = out;
+  model.apply(image, fg, lr);
+  if (fg.data != out.data) fg.copyTo(out);
+}
 }  // namespace
 
 // One helper thread per extra stripe, handed one frame at a time.
@@ -53,9 +61,7 @@ struct StripedModel::Helper {
       has_job = false;
       lk.unlock();
       const uint64_t t0 = thread_cpu_ns();
-      cv::Mat fg;
-      model->apply(in, fg, lr);
-      fg.copyTo(out);  // `out` is a view into the caller's full mask
+      apply_into(*model, in, out, lr);
       const uint64_t used = thread_cpu_ns() - t0;
       lk.lock();
       cpu = used;
@@ -81,9 +87,7 @@ uint64_t StripedModel::apply(const cv::Mat& image, cv::Mat& fg, double lr) {
   for (int i = 1; i < n; ++i)
     helpers_[size_t(i - 1)]->start(image.rowRange(rows(i)), fg.rowRange(rows(i)), lr);
   const uint64_t t0 = thread_cpu_ns();
-  cv::Mat own;
-  models_[0]->apply(image.rowRange(rows(0)), own, lr);
-  own.copyTo(fg.rowRange(rows(0)));
+  apply_into(*models_[0], image.rowRange(rows(0)), fg.rowRange(rows(0)), lr);
   uint64_t cpu = thread_cpu_ns() - t0;
   for (auto& h : helpers_) cpu += h->wait();
   return cpu;

@@ -135,3 +135,32 @@ TEST(Surface, DetectsABrightSurfaceBandAndRefusesAFlatImage) {
   flat += noise;
   EXPECT_TRUE(detect_surface(flat).empty());
 }
+
+// The pipeline tells the cleaner which rows the model never saw (above the surface): working on
+// the rows below must give exactly the full-frame result, whatever the radii.
+TEST(Cleanup, SkippingTheRowsAboveTheModelGivesTheSameResult) {
+  cv::RNG rng(5);
+  for (int radii = 0; radii < 3; ++radii) {
+    Config cfg;
+    cfg.open_radius = radii;
+    cfg.close_radius = 1 + 2 * radii;
+    for (int trial = 0; trial < 8; ++trial) {
+      const int top = 60 + 10 * trial;
+      Scene s = body();
+      cv::Mat noise(kProc, CV_8UC1);
+      rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+      s.fg.setTo(255, noise > 235);  // speckle everywhere
+      s.blob({100, top + 4}, 6, 230);  // a bubble just under the line: its ring reaches above
+      s.blob({500, top + 2}, 3, 40);
+      s.fg.rowRange(0, top).setTo(0);
+      cv::Mat a = s.fg.clone(), b = s.fg.clone();
+      auto ra = Cleaner(cfg).run(a, s.image, {}, {}, 0);
+      auto rb = Cleaner(cfg).run(b, s.image, {}, {}, top);
+      EXPECT_EQ(cv::countNonZero(a != b), 0) << "radii " << radii << " top " << top;
+      EXPECT_EQ(ra.bbox, rb.bbox);
+      EXPECT_EQ(ra.fg_fraction, rb.fg_fraction);
+      EXPECT_EQ(ra.removed_bubbles, rb.removed_bubbles);
+      EXPECT_EQ(ra.removed_small, rb.removed_small);
+    }
+  }
+}

@@ -148,3 +148,41 @@ TEST(Decode, DamagedPayloadsAreErrorsNotCrashes) {
   // and the decoder still works afterwards
   EXPECT_TRUE(d.decode(j.data(), j.size(), kFourccMJPG, 1280, 720, out, err)) << err;
 }
+
+// Blue from the decoded planes (fixed-point, vectorised, chroma replicated) against the JFIF
+// formula computed exactly from the same planes; a width that is no multiple of 16 exercises
+// the row tails.
+TEST(Decode, BlueIsTheJfifFormulaOnTheDecodedPlanes) {
+  const int w = 1000, h = 600;
+  const cv::Size proc(500, 300);
+  cv::Mat bgr = test_scene(w, h);
+  for (int subsamp : {TJSAMP_422, TJSAMP_420, TJSAMP_444}) {
+    SCOPED_TRACE(subsamp);
+    auto j = jpeg(bgr, subsamp);
+    tjhandle tj = tjInitDecompress();
+    cv::Mat y(tjPlaneHeight(0, proc.width, subsamp), tjPlaneWidth(0, proc.width, subsamp), CV_8UC1);
+    cv::Mat cb(tjPlaneHeight(1, proc.height, subsamp), tjPlaneWidth(1, proc.width, subsamp), CV_8UC1);
+    cv::Mat cr = cb.clone();
+    unsigned char* planes[3] = {y.data, cb.data, cr.data};
+    int strides[3] = {y.cols, cb.cols, cr.cols};
+    ASSERT_EQ(tjDecompressToYUVPlanes(tj, j.data(), j.size(), planes, proc.width, strides, proc.height, 0), 0);
+    tjDestroy(tj);
+    cv::Mat want(proc, CV_8UC1);
+    const int sx = proc.width / cb.cols, sy = proc.height / cb.rows;
+    for (int r = 0; r < proc.height; ++r)
+      for (int c = 0; c < proc.width; ++c)
+        want.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(
+            y.at<uint8_t>(r, c) + std::floor(1.772 * (cb.at<uint8_t>(r / sy, c / sx) - 128) + 0.5));
+    FrameDecoder d(Channel::Blue, proc, false);
+    cv::Mat out;
+    std::string err;
+    ASSERT_TRUE(d.decode(j.data(), j.size(), kFourccMJPG, w, h, out, err)) << err;
+    ASSERT_EQ(out.size(), proc);
+    cv::Mat diff;
+    cv::absdiff(out, want, diff);
+    double worst = 0;
+    cv::minMaxLoc(diff, nullptr, &worst);
+    EXPECT_LE(worst, 1.0);  // 1.772 x 125 = 221.5 rounds down in fixed point
+    EXPECT_LT(cv::countNonZero(diff), int(want.total() / 100));
+  }
+}

@@ -96,3 +96,22 @@ TEST(MaskCodec, RejectsWrongInputType) {
   EXPECT_THROW(encode_mask(cv::Mat()), MaskFormatError);
   EXPECT_THROW(encode_mask(cv::Mat(4, 4, CV_8UC3)), MaskFormatError);
 }
+
+// The encoder skips eight pixels at a time inside runs: random masks of every kind (runs of all
+// lengths, values other than 255, views with a row stride) decode to what was encoded.
+TEST(MaskCodec, RandomMasksOfEveryKindRoundTrip) {
+  cv::RNG rng(9);
+  for (int t = 0; t < 200; ++t) {
+    const int w = 1 + rng.uniform(0, 90), h = 1 + rng.uniform(0, 40);
+    cv::Mat big(h + 4, w + 9, CV_8UC1, cv::Scalar(0));
+    cv::Mat m = (t % 2) ? big(cv::Rect(3, 2, w, h)) : cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
+    const int blobs = rng.uniform(0, 6);
+    for (int b = 0; b < blobs; ++b)
+      cv::rectangle(m, cv::Rect(rng.uniform(0, w), rng.uniform(0, h), rng.uniform(1, 40), rng.uniform(1, 10)),
+                    cv::Scalar(t % 3 == 0 ? rng.uniform(1, 256) : 255), -1);
+    if (t % 5 == 0) m.setTo(255);
+    cv::Mat got = decode_mask(encode_mask(m, t % 4 == 0));
+    ASSERT_EQ(got.size(), m.size());
+    EXPECT_EQ(cv::countNonZero((got != 0) != (m != 0)), 0) << "trial " << t;
+  }
+}

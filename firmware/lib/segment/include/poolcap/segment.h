@@ -8,10 +8,10 @@
 //   seg.submit(payload, seq, ts_ns, V4L2_PIX_FMT_MJPEG, 1280, 720);   // never blocks
 //   while (auto r = seg.poll_result()) store(*r);  // results come in submission order
 //
-// Threads: submit() and poll_result() may be called from different threads. Decoding, clean-up
-// and encoding run on `workers` threads; only the background model runs on one model thread
-// (with `model_threads` stripe helpers), which takes decoded frames out of a reorder buffer
-// strictly in submission order. A second
+// Threads: submit() and poll_result() may be called from different threads. Decoding, the
+// background model, clean-up and encoding run on `workers` threads; the model sees frames
+// strictly in submission order (a reorder buffer; the worker that completes the next-in-order
+// frame runs the model, one at a time, optionally split over `model_threads` stripes). A second
 // reorder buffer puts the cleaned-up results back in order before they are delivered.
 #pragma once
 
@@ -27,10 +27,12 @@
 
 namespace poolcap::segment {
 
-enum class Model { MOG2, KNN, CNT, GSOC };
+// MOG2: Zivkovic's mixture, our vectorised implementation (same masks as OpenCV's, 3x cheaper);
+// MOG2_OPENCV: OpenCV's own implementation of it, kept as the reference.
+enum class Model { MOG2, KNN, CNT, GSOC, MOG2_OPENCV };
 enum class Channel { Blue, Cb, Luma };
 
-// Names as used in config files and tool options: "mog2", "knn", "cnt", "gsoc";
+// Names as used in config files and tool options: "mog2", "knn", "cnt", "gsoc", "mog2-opencv";
 // "blue", "cb", "luma". parse_* throws std::invalid_argument naming the value and the choices.
 const char* to_string(Model m);
 const char* to_string(Channel c);
@@ -57,7 +59,8 @@ struct Config {
   Channel channel = Channel::Blue;   // the thesis: blue, where the swimmer contrasts most
   int history = 500;                 // MOG2/KNN history (frames); CNT: max pixel stability
   double var_threshold = 16.0;       // MOG2: Mahalanobis distance^2; KNN: dist2Threshold = 25x this
-  int mixtures = 5;                  // MOG2: Gaussians per pixel (Zivkovic's K; OpenCV default 5)
+  int mixtures = 3;                  // MOG2: Gaussians per pixel (Zivkovic's K; OpenCV's default 5:
+                                     // the same F on the crawl scenes, 30 % more model CPU)
   double learning_rate_idle = -1.0;  // -1: the model's automatic rate (1/min(n, history))
   double learning_rate_recording = 0.0005;  // slowed while recording (set_recording(true))
   int warmup_frames = 30;            // results before this are flagged kFlagWarmup
@@ -93,7 +96,8 @@ struct Config {
   int workers = 0;            // decode threads; 0: hardware_concurrency (min 1)
   int model_threads = 0;      // horizontal stripes the model runs on in parallel, one thread
                               // each (exact for mog2/cnt, knn equal in
-                              // distribution; gsoc: always 1); 0: min(2, cores)
+                              // distribution; gsoc: always 1); 0: 1 for mog2 and cnt (a
+                              // fraction of a core), min(2, cores) for the others
   size_t queue_capacity = 64;  // frames waiting for decode + in the reorder buffer
   bool encode = true;         // fill Result::encoded (the store's mask bytes)
   bool zstd = false;          // let the encoder compress run lengths with zstd when smaller
