@@ -118,6 +118,31 @@ def test_camera_vanishing_closes_the_session_with_an_error(build_dir, scene, tmp
     assert s.events()[-1].kind == "stop" and s.events()[-1].detail["reason"] == "camera_lost"
 
 
+def test_recording_resumes_in_a_new_session_when_the_camera_returns(build_dir, scene, tmp_path):
+    conf = write_config(tmp_path / "poolcapd.conf", tmp_path, recording={"pre_trigger_s": 30})
+    d = Daemon(build_dir, tmp_path, scene, conf, pace="timestamps", vanish_after="300", return_after_ms="1500")
+    try:
+        d.wait_camera()
+        first = d.ctl("start")["session"]
+        # unplugged while recording: the session closes; plugged back in: a new one starts by itself
+        st = d.wait_for(lambda s: s["camera"]["losses"] == 1 and s["camera"]["ok"] and s["state"] == "recording"
+                        and s["session"] is not None and s["session"]["name"] != first, 30, "the camera's return")
+        second = st["session"]["name"]
+        d.wait_for(lambda s: s["session"]["frames_committed"] > 60, 10, "frames in the new session")
+        d.ctl("stop")
+    finally:
+        assert d.stop() == 0
+    a, b = Session(tmp_path / "store" / first), Session(tmp_path / "store" / second)
+    a.verify()
+    b.verify()
+    assert a.state == "complete" and b.state == "complete"
+    assert a.events()[-1].detail["reason"] == "camera_lost"
+    assert len(b) > 60  # it records again (the stream plays on from where it stopped)
+    ts = [f.timestamp_ns for f in b.frames()]
+    assert all(x < y for x, y in zip(ts, ts[1:]))
+    assert min(f.sequence for f in b.frames()) >= 0
+
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A 48 MiB tmpfs the test mounts (the test runs as root) and unmounts."""

@@ -100,6 +100,8 @@ Config Config::from_env() {
   }
   std::string vanish = env("POOLCAP_REPLAY_VANISH_AFTER");
   if (!vanish.empty()) c.vanish_after = int64_t(number("POOLCAP_REPLAY_VANISH_AFTER", vanish, "a frame count"));
+  std::string back = env("POOLCAP_REPLAY_RETURN_AFTER_MS");
+  if (!back.empty()) c.return_after_ms = int64_t(number("POOLCAP_REPLAY_RETURN_AFTER_MS", back, "milliseconds"));
   c.verbose = env("POOLCAP_REPLAY_VERBOSE") == "1";
   return c;
 }

@@ -36,6 +36,7 @@ struct Config {
   FrameSet corrupt;                    // POOLCAP_REPLAY_CORRUPT
   std::vector<Stall> stalls;           // POOLCAP_REPLAY_STALL = K:MS[,K:MS...]
   int64_t vanish_after = -1;           // POOLCAP_REPLAY_VANISH_AFTER = N frames delivered
+  int64_t return_after_ms = -1;        // POOLCAP_REPLAY_RETURN_AFTER_MS = MS after vanishing, plugged back in
   bool verbose = false;                // POOLCAP_REPLAY_VERBOSE = 1
   unsigned minor = 0;                  // N of /dev/videoN
 

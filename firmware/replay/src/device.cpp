@@ -108,8 +108,20 @@ void Device::fill_stat(struct stat* st) const {
 
 // ------------------------------------------------------------------------- descriptors
 
+bool Device::present() {
+  if (!vanished_) return true;
+  Lock lk(mu_);
+  if (!vanished_) return true;
+  if (cfg_.return_after_ms < 0 || monotonic_ns() - vanished_at_ns_ < cfg_.return_after_ms * 1000000) return false;
+  vanished_ = false;
+  vanish_pending_ = false;
+  cfg_.vanish_after = -1;  // plugged back in for good
+  if (cfg_.verbose) std::fprintf(stderr, "poolcap-v4l2replay: %s is back\n", cfg_.device.c_str());
+  return true;
+}
+
 int Device::open(int flags) {
-  if (vanished_) {
+  if (!present()) {
     errno = ENOENT;  // the node is gone, as after an unplug
     return -1;
   }
@@ -237,6 +249,7 @@ void Device::signal(FileHandle& fh) {
 void Device::vanish() {
   if (vanished_) return;
   vanished_ = true;
+  vanished_at_ns_ = monotonic_ns();
   if (cfg_.verbose) std::fprintf(stderr, "poolcap-v4l2replay: %s vanished\n", cfg_.device.c_str());
   for (auto& fh : handles_) ::shutdown(fh->peer, SHUT_RDWR);  // poll wakes with POLLHUP
   streaming_ = false;

@@ -67,6 +67,9 @@ class Device {
   const Config& config() const { return cfg_; }
   const v4l2rec::StreamInfo& info() const { return reader_->info(); }
   bool vanished() const { return vanished_.load(); }
+  // False while unplugged; a vanished device whose POOLCAP_REPLAY_RETURN_AFTER_MS has passed is
+  // plugged back in first (a fresh device to open: no buffers, not streaming, vanishing once only).
+  bool present();
   dev_t rdev() const;
   void fill_stat(struct stat* st) const;
 
@@ -157,6 +160,7 @@ class Device {
   Stats stats_;
   std::atomic<bool> vanished_{false};
   bool vanish_pending_ = false;  // unplugged once the client has dequeued what it was given
+  int64_t vanished_at_ns_ = 0;
   bool quit_ = false;
   std::thread pacer_;
 };

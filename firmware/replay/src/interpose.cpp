@@ -101,7 +101,7 @@ bool stat_sysfs(const char* path, struct stat* st) { return active() && sysfs_st
 
 int stat_device(struct stat* st) {
   Device* dev = Device::instance();
-  if (!dev || dev->vanished()) {
+  if (!dev || !dev->present()) {
     errno = ENOENT;
     return -1;
   }
