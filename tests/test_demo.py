@@ -31,4 +31,25 @@ def test_demo_runs_the_main_job_end_to_end(build_dir):
         assert rec.get("outputs") or rec.get("error") or rec.get("skipped"), name
     assert stages["register"].get("frames", 0) > 300
     assert (s / "analysis" / "report" / "report.html").stat().st_size > 10_000
+    # the whole chain ran: registration through the SWUM mapping to the force plots in both modes
+    for name in ("model", "register", "sides", "fill", "calib", "kinematics", "swum"):
+        assert not stages[name].get("error") and not stages[name].get("skipped"), (name, stages[name])
+    for mode in ("free", "measured"):
+        for plot in ("force_by_segment.png", "force_by_term.png", "com_and_attitude.png", "joint_torques.png"):
+            assert (s / "analysis" / "swum" / mode / plot).stat().st_size > 5_000, (mode, plot)
+    # what a coach reads first, against the rendered scene's truth
+    import numpy as np
+
+    from poolcap.kinematics.cycles import rotation_period
+
+    truth = np.load(ROOT / "out" / "demo" / "scene.truth.npz")
+    names = list(truth["segment_names"])
+    t = (truth["timestamp_ns"] - truth["timestamp_ns"][0]) / 1e9
+    here = truth["swimmer_present"]
+    arms = [truth["angles_deg"][here, names.index(a)] for a in ("upper_arm_r", "upper_arm_l")]
+    rate_true = 60.0 / rotation_period(t[here], arms)
+    speed_true = abs(np.polyfit(t[here], truth["root_uv"][here, 0], 1)[0]) / float(truth["px_per_m"])
+    summary = stages["kinematics"]["summary"]
+    assert abs(summary["stroke_rate_cpm"] / rate_true - 1) < 0.15, (summary, rate_true)
+    assert abs(summary["mean_speed_mps"] / speed_true - 1) < 0.15, (summary, speed_true)
     print(r.stdout[-1500:])
