@@ -12,6 +12,7 @@
 #include <pthread.h>
 
 #include "cleanup.h"
+#include "cpu_time.h"
 #include "decode.h"
 #include "model.h"
 #include "reorder.h"
@@ -31,11 +32,6 @@
 namespace poolcap::segment {
 namespace {
 
-uint64_t thread_cpu_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return uint64_t(ts.tv_sec) * 1000000000ull + uint64_t(ts.tv_nsec);
-}
 
 struct Job {
   Payload payload;

@@ -1,14 +1,9 @@
 #include "striped_model.h"
 
-#include <ctime>
+#include "cpu_time.h"
 
 namespace poolcap::segment {
 namespace {
-uint64_t thread_cpu_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return uint64_t(ts.tv_sec) * 1000000000ull + uint64_t(ts.tv_nsec);
-}
 
 // `out` is a view into the caller's full mask, of the image's size: the models write into it in
 // place (their create() is a no-op on a matching view); copied only if a model reallocated.
