@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,4 +53,11 @@ def test_demo_runs_the_main_job_end_to_end(build_dir):
     summary = stages["kinematics"]["summary"]
     assert abs(summary["stroke_rate_cpm"] / rate_true - 1) < 0.15, (summary, rate_true)
     assert abs(summary["mean_speed_mps"] / speed_true - 1) < 0.15, (summary, speed_true)
+    # the per-segment comparison the README quotes runs on it
+    acc = subprocess.run([sys.executable, str(ROOT / "scripts" / "demo_accuracy.py"), str(s),
+                          str(ROOT / "out" / "demo" / "scene.truth.npz")], capture_output=True, text=True, timeout=120)
+    assert acc.returncode == 0, acc.stderr
+    rows = {line.split()[0]: line.split()[1:] for line in acc.stdout.splitlines()[1:]}
+    assert {"hip", "trunk", "upper_arm_r", "thigh_r"} <= set(rows) and int(rows["hip"][0]) > 300
     print(r.stdout[-1500:])
+    print(acc.stdout)

@@ -1,0 +1,38 @@
+"""How far the demo's registered angles are from the rendered scene's truth, per segment.
+
+The demo's session is a rendering, so its truth is known: this compares the analysis's filled
+segment angles (``analysis/fill/motion.npz``) with the truth at the same sequence numbers, on
+the frames where the truth has the segment under water, not hidden and in view — the numbers
+the README quotes. Usage: demo_accuracy.py SESSION_DIR SCENE.truth.npz
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from poolcap.register.evaluate import angle_diff
+from poolcap.synth import truth as synth_truth
+
+
+def main(session: str, truth_path: str) -> int:
+    motion = np.load(Path(session) / "analysis" / "fill" / "motion.npz")
+    truth = synth_truth.load(truth_path)
+    seq = motion["sequence"]
+    at = np.searchsorted(truth.sequence, seq)
+    ok = (at < len(truth.sequence)) & (truth.sequence[np.minimum(at, len(truth.sequence) - 1)] == seq)
+    ti = at[ok]
+    est = motion["theta_deg"][ok]
+    true = truth.angles_deg[ti]
+    seen = ~truth.above_water[ti] & ~truth.occluded[ti] & truth.in_frame[ti] & np.isfinite(true) & np.isfinite(est)
+    print(f"{'segment':12s} {'frames':>6s} {'median':>7s} {'p90':>6s} {'RMSE':>6s}  (degrees, against the scene's truth)")
+    for i, name in enumerate(motion["segment_names"]):
+        d = np.abs(angle_diff(est[seen[:, i], i], true[seen[:, i], i]))
+        if len(d):
+            print(f"{str(name):12s} {len(d):6d} {np.median(d):7.1f} {np.percentile(d, 90):6.1f} "
+                  f"{np.sqrt(np.mean(d ** 2)):6.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1], sys.argv[2]))
