@@ -2,8 +2,14 @@
 
 The thesis estimates the angles of segments it could not see (above the surface, hidden behind
 the body) with MATLAB's ``csaps`` at smoothing parameter ``p = 0.8``; this is the same
-spline (the ``csaps`` package implements de Boor's algorithm as MATLAB does), with time in
-frames as the abscissa, so ``p`` means what it means there for unit spacing. Filled values are
+spline (the ``csaps`` package implements de Boor's algorithm as MATLAB does). ``p`` depends on
+the spacing of the samples (the roughness term scales with its cube), so it is given for time in
+units of 1/30 s for swimming (TIME_UNIT_HZ) and 1/120 s for running: the thesis analysed its front crawl at 20 samples/s (every third
+frame of 60 fps video) and its running at 120 fps, with frames as the abscissa. At 120 fps with
+frames as the abscissa, 0.8 hardly smooths: a gap's ends, where the segment is already half
+lost, set its slopes and the spline swings through the gap (rendered scenes, 9 front crawl and
+6 butterfly renderings, mean RMSE: front crawl feet 4.4 / 3.5 -> 2.8 / 3.2°, butterfly foot 3.0 ->
+2.2°, nothing worse; make bench-register). ``fps=None`` keeps frames as the abscissa. Filled values are
 marked; measured values are kept as they are unless ``smooth_measured`` asks for the spline
 everywhere.
 """
@@ -29,10 +35,19 @@ class Filled:
 # background (confidence ~0.3) and its angle is the prior's guess. Measured on the rendered scenes
 # (make bench-register): front crawl feet 11.1° / 5.4° -> 2.4° / 2.7° RMSE, nothing else worse.
 MIN_CONFIDENCE = 0.5
+TIME_UNIT_HZ = 30.0  # the abscissa's unit for p: 1/30 s (see the module's docstring)
+# running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as
+# a swimmer's would cost: sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at 1/30 s)
+TIME_UNIT_HZ_BY_PROFILE = {"running": 120.0}
+
+
+def time_unit_hz(profile: str) -> float:
+    """The abscissa's unit for ``p`` for a profile (1/Hz seconds)."""
+    return TIME_UNIT_HZ_BY_PROFILE.get(profile, TIME_UNIT_HZ)
 
 
 def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = False,
-                max_gap: int | None = None) -> Filled:
+                max_gap: int | None = None, fps: float | None = None, unit_hz: float = TIME_UNIT_HZ) -> Filled:
     """Fill the flagged frames of every column of ``theta`` (F, S) from the others.
 
     Parameters
@@ -42,6 +57,8 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
     p : csaps smoothing parameter in (0, 1]; 1 interpolates, 0 is the least-squares line.
     max_gap : longest run of flagged frames to fill (None: any); longer runs stay NaN and are
         reported as missing.
+    fps : the frame rate; ``p`` then applies to time in units of 1/``unit_hz`` s (None: frames;
+        :func:`time_unit_hz` gives a profile's unit).
     """
     from csaps import csaps
 
@@ -54,6 +71,10 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
     filled = np.zeros((F, S), bool)
     missing = np.zeros((F, S), bool)
     x = np.arange(F, dtype=float)
+    if fps is not None:
+        if not fps > 0:
+            raise UserError(f"fill: frame rate {fps} must be positive")
+        x *= float(unit_hz) / float(fps)
     for s in range(S):
         good = ~flagged[:, s]
         if good.sum() < 4:

@@ -23,7 +23,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import MIN_CONFIDENCE, fill_angles, outliers
+    from .fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -41,7 +41,7 @@ def run(ctx) -> None:
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
-    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)),
+    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)), fps=fps, unit_hz=time_unit_hz(prof.name),
                       max_gap=max_gap)
     theta = res.theta
     jn, ja = joint_angles(prof, theta)

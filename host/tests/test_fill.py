@@ -47,3 +47,24 @@ def test_gaps_too_long_stay_missing_and_bad_p_is_refused():
     assert res.missing[20:80, 0].all() and np.isnan(res.theta[20:80, 0]).all()
     with pytest.raises(UserError, match="p = 1.5"):
         fill_angles(y, flagged, p=1.5)
+
+
+def test_smoothing_is_set_in_time_not_in_frames():
+    # p applies to time in units of 1/30 s: at 30 fps that is the frame; at 120 fps the thesis's
+    # 0.8 on frames would barely smooth, and the noisy ends of a gap would swing the spline
+    rng = np.random.default_rng(3)
+    fps = 120.0
+    t = np.arange(480) / fps
+    truth = 40.0 * np.sin(2 * np.pi * 0.6 * t)  # a limb's swing, 0.6 cycles/s
+    theta = (truth + rng.normal(0.0, 1.5, t.size))[:, None]
+    flagged = np.zeros_like(theta, bool)
+    flagged[200:230] = True  # a quarter second lost
+    per_frame = fill_angles(theta, flagged).theta[200:230, 0]
+    in_time = fill_angles(theta, flagged, fps=fps).theta[200:230, 0]
+    err_frames = np.abs(per_frame - truth[200:230]).max()
+    err_time = np.abs(in_time - truth[200:230]).max()
+    assert err_time < 2.0 < err_frames, (err_time, err_frames)
+    # at 30 fps the unit is the frame: the same as no frame rate given
+    assert np.allclose(fill_angles(theta, flagged, fps=30.0).theta, fill_angles(theta, flagged).theta)
+    with pytest.raises(UserError, match="frame rate"):
+        fill_angles(theta, flagged, fps=0.0)

@@ -142,3 +142,96 @@ def test_only_segments_nearer_the_camera_hide_one():
         exposed = st[:, 3] / np.maximum(st[:, 1], 1)
         for name in ("upper_arm_r", "upper_arm_l"):
             assert (exposed[prof.index(name)] < 0.5) == (name in hidden), (near, name, exposed[prof.index(name)])
+
+
+def test_joint_limits_follow_the_way_the_athlete_faces():
+    from poolcap.model.template import neutral_pose
+    from poolcap.register.rig import facing
+
+    for prof in (body.FRONT_CRAWL, body.RUNNING):
+        for face in (1, -1):
+            th = neutral_pose(prof, face)
+            rig = Rig.from_model(template_model(prof, th)[0])
+            assert facing(prof, rig.rest_deg) == face == rig.facing
+            lim = {prof.names[s]: (lo, hi) for s, lo, hi in zip(rig.limited, rig.rel_min, rig.rel_max)}
+            # the knee folds the shank back behind the thigh, whichever way the athlete faces
+            lo, hi = lim["shank_r"]
+            assert (lo < -90 < hi) if face > 0 else (lo < 90 < hi)
+            assert not (lo < -90 * -face < hi)
+            # the foot turns past in line with the shank toward the calf by 20° at most
+            lo, hi = lim["foot_r"]
+            assert (lo >= -20.0) if face > 0 else (hi <= 20.0)
+
+
+def test_a_foot_does_not_escape_into_the_air_turned_toward_the_calf():
+    # a swimmer's foot at the surface (front crawl, facing +u): the only silhouette left of it is
+    # its under-water half; turned 45° back toward the calf it would sit above the surface, where
+    # it costs nothing. The ankle's end keeps it on the leg's line.
+    from poolcap.model.template import neutral_pose
+
+    prof = body.FRONT_CRAWL
+    th = neutral_pose(prof, 1)
+    m, _ = template_model(prof, th)
+    rig = Rig.from_model(m)
+    tr = Tracker(rig, (H, W))
+    foot = prof.index("foot_r")
+    t = rig.rest_pose()[1].copy()
+    bent = t.copy()
+    bent[foot] -= 45.0  # toward the calf: for this swimmer (toes to -u) the foot turns clockwise
+    prior = tr._prior_args()
+    from poolcap.register.search import prior as joint_prior
+
+    assert joint_prior(bent, bent, *prior[:1], rig.limited, rig.parent, *prior[2:]) > 1e3
+    assert joint_prior(t, t, *prior[:1], rig.limited, rig.parent, *prior[2:]) < 1.0
+
+
+def test_the_elbow_slides_out_of_a_compensating_bend():
+    # upper arm +7° and forearm -12° keep the hand where it was: each segment alone is at its best
+    # there; the coupled move (the elbow sliding, the forearm's far end held) undoes it
+    prof = body.BUTTERFLY
+    m, _ = template_model(prof, FLY)
+    rig = Rig.from_model(m)
+    r, t = rig.rest_pose()
+    sil = body.render_silhouette(prof, body.forward_kinematics(prof, r, FLY, 200.0), 200.0, (H, W))
+    valid = np.ones((H, W), bool)
+    ua, fa = prof.index("upper_arm"), prof.index("forearm")
+    start = t.copy()
+    start[ua] += 7.0
+    start[fa] -= 12.0
+    errs = {}
+    for rng in (1.0, 10.0):
+        from poolcap.register.track import TrackParams
+
+        tr = Tracker(rig, (H, W), TrackParams(coupled_range_deg=rng))
+        res = tr.fit(sil, valid, r, start)
+        errs[rng] = max(abs(res.theta[ua] - t[ua]), abs(res.theta[fa] - t[fa]))
+    assert errs[10.0] < 1.5, errs
+    assert errs[1.0] > errs[10.0], errs
+
+
+def test_a_re_placed_limb_is_tracked_back_over_the_frames_it_was_lost():
+    from poolcap.register.retrace import retrace_limb
+
+    prof = body.BUTTERFLY
+    m, _ = template_model(prof, FLY)
+    rig = Rig.from_model(m)
+    r, t = rig.rest_pose()
+    n = 14
+    ua, fa = prof.index("upper_arm"), prof.index("forearm")
+    truth = np.repeat(t[None], n, 0)
+    truth[:, ua] += 3.0 * np.arange(n)
+    truth[:, [fa, prof.index("hand")]] += 3.0 * np.arange(n)[:, None]
+    sils = [body.render_silhouette(prof, body.forward_kinematics(prof, r, truth[i], 200.0), 200.0, (H, W)) for i in range(n)]
+    valid = np.ones((H, W), bool)
+    theta = truth.copy()
+    lost = slice(6, 12)
+    theta[lost, ua] -= 50.0  # the arm carried on wrong by the tracker until frame 12 re-placed it
+    theta[lost, fa] -= 50.0
+    theta[lost, prof.index("hand")] -= 50.0
+    root = np.repeat(np.asarray(r, float)[None], n, 0)
+    tr = Tracker(rig, (H, W))
+    changed = retrace_limb(tr, sils, lambda i: valid, root, theta, start=12, top=ua, direction=-1, stop=0)
+    assert set(range(6, 12)) <= set(changed)
+    # the lost frames are right again, and the frames before, right already, stay right
+    err = np.abs(theta[:12][:, [ua, fa]] - truth[:12][:, [ua, fa]])
+    assert err.max() < 3.0, err.round(1)  # the tracker's own precision on these renderings

@@ -26,18 +26,19 @@ from poolcap.register.scenes import segmented_scene
 # accuracy with a margin (target after #).
 BOUNDS = {
     "front_crawl": {"hip": 2.0, "trunk": 2.0, "head": 6.0, "thigh_r": 2.0, "shank_r": 2.0, "shank_l": 2.0,
-                    "foot_r": 8.0, "foot_l": 5.0,  # target 4 / 4
-                    # target 2 / 2 / 6: the near arm is still lost for a few frames now and then
-                    # as it leaves the water and after it re-enters
-                    "upper_arm_r": 3.5, "forearm_r": 9.0, "hand_r": 10.0,
-                    "upper_arm_l": 2.5, "forearm_l": 2.5, "hand_l": 6.0},  # target 2 / 2 / 6
+                    "foot_r": 5.5, "foot_l": 4.5,  # target 4 / 4
+                    # target 2 / 2 / 6: the arms are still lost for a few frames now and then as
+                    # they leave the water, and the far arm behind the trunk bends at the elbow
+                    # where nothing shows it
+                    "upper_arm_r": 3.0, "forearm_r": 5.5, "hand_r": 7.0,
+                    "upper_arm_l": 3.2, "forearm_l": 3.3, "hand_l": 6.0},
     "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
-                  "upper_arm": 2.5, "forearm": 3.5, "hand": 6.0},  # target 2 / 2
+                  "upper_arm": 2.5, "forearm": 3.0, "hand": 6.0},  # target 2 / 2
     "running": {"hip": 2.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,
                 "foot_r": 4.0, "foot_l": 4.5},  # foot_l: target 4
 }
 # ICC(3,1) floors below the 0.95 target (the rest must reach it where the range of motion > 10°)
-ICC_FLOOR = {"front_crawl": {"foot_r": 0.80}, "butterfly": {"hip": 0.90}}
+ICC_FLOOR = {"front_crawl": {"foot_r": 0.80}, "butterfly": {"hip": 0.90, "foot": 0.90}}  # butterfly foot: lost for 10 frames in one rendering
 # one rendering can lose a limb for a stretch: the swimming scenes are rendered three times
 SEEDS = {"front_crawl": (1, 2, 3), "butterfly": (1,), "running": (1,)}
 

@@ -62,7 +62,7 @@ def clicked_model(scene, k: int):
 def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
-    from ..fill import MIN_CONFIDENCE, fill_angles, outliers
+    from ..fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz
     from ..sides import identify
 
     prof = body.profile(scene.profile)
@@ -70,7 +70,7 @@ def finish(reg, scene, k: int):
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
-    return fill_angles(theta, flagged).theta
+    return fill_angles(theta, flagged, fps=scene.fps, unit_hz=time_unit_hz(prof.name)).theta
 
 
 OUTLIERS = True  # as the fill stage does by default
@@ -128,7 +128,7 @@ def _pooled(runs: list[dict]) -> dict:
 
 class _Sub:
     def __init__(self, s, sl):
-        self.profile, self.names, self.height_px = s.profile, s.names, s.height_px
+        self.profile, self.names, self.height_px, self.fps = s.profile, s.names, s.height_px, s.fps
         for k in ("sil", "valid", "angles", "above_water", "occluded", "proximal", "distal"):
             setattr(self, k, getattr(s, k)[sl])
 

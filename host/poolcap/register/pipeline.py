@@ -63,6 +63,23 @@ def make_engine(rig: Rig, shape, mode: str, params: dict | None):
     raise ValueError(f"unknown registration mode {mode!r}: use 'default' or 'pso'")
 
 
+def _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu) -> None:
+    """Each re-placed limb tracked back toward the key frame over the frames it was lost in
+    (:mod:`.retrace`); the changed frames' statistics and eq. 7 recomputed."""
+    from .retrace import retrace_limb
+    from .track import cost_map
+
+    for b, seg in replaced:
+        t0 = time.process_time()
+        direction = -1 if b > k else 1
+        for i in retrace_limb(eng, sils, valid_of, root, theta, b, seg, direction, stop=k):
+            sil = np.ascontiguousarray(sils[i], dtype=np.bool_)
+            valid = np.ascontiguousarray(valid_of(i), dtype=np.bool_)
+            stats[i] = eng.stats(sil, valid, root[i], theta[i])
+            obj[i] = eng.objective(cost_map(sil, valid), root[i], theta[i]) + float(sil[valid].sum())
+        cpu[b] += time.process_time() - t0  # counted where it was caused: the speed stays honest
+
+
 def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: str = "default",
                       params: dict | None = None, frames: list[int] | None = None,
                       progress=None) -> Registration:
@@ -84,6 +101,7 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     cpu = np.full(F, np.nan)
     refits = np.zeros(F, int)
     todo = set(range(F)) if frames is None else set(frames)
+    replaced: list[tuple[int, int]] = []  # (frame, limb) the lost-limb search re-placed
 
     def valid_of(i):
         return valids if np.ndim(valids) == 2 else valids[i]
@@ -100,6 +118,7 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
             res = eng.step(sils[i], valid_of(i))
         cpu[i] = time.process_time() - t0
         root[i], theta[i], stats[i], obj[i], refits[i] = res.root_uv, res.theta, res.stats, res.objective, res.refits
+        replaced.extend((i, int(seg)) for seg in getattr(res, "replaced", ()))
 
     k = int(np.clip(key_index, 0, F - 1))
     run(k, first=True)
@@ -112,6 +131,8 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     eng.history = [h for h in key_state]
     for i in range(k - 1, -1, -1):
         run(i)
+    if isinstance(eng, Tracker) and eng.p.retrace and frames is None:
+        _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu)
     if frames is not None:
         drop = np.array([i not in todo for i in range(F)])
         theta[drop] = np.nan

@@ -79,20 +79,55 @@ def rot(theta_deg):
     return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)
 
 
+# The ankle's end toward the calf, facing +u (0 = the foot in line with the shank, +90 =
+# neutral): a foot turns past in line only by the little more plantarflexion swimmers have. A
+# foot near the surface otherwise escapes into the air, where it costs nothing, turned back toward
+# the calf (front crawl: 50° off for 15 frames). Intersected with the "rest" range above; toward
+# the shin that range alone applies (a sprinter's foot reaches +124° at mid-stance, and a cap at
+# +130° measured worse there).
+ANKLE_CALF_END = -20.0
+
+
+def facing(prof, rest) -> int:
+    """Which way the athlete's front faces once stood upright in the image plane: +1 toward +u.
+
+    A runner's foot points forward from the shank (its joint angle is about +90 facing +u); a
+    swimmer's feet are stretched in line, so the swimming profiles (front crawl, butterfly: prone)
+    face the way the trunk points (head to the right: +u).
+    """
+    names = prof.names
+    for foot, shank in (("foot_r", "shank_r"), ("foot", "shank"), ("foot_l", "shank_l")):
+        if foot in names and shank in names:
+            rel = (rest[names.index(foot)] - rest[names.index(shank)] + 180.0) % 360.0 - 180.0
+            if abs(rel) > 45.0:
+                return 1 if rel > 0 else -1
+    trunk = names.index("trunk") if "trunk" in names else int(np.nonzero(prof.parent_index() < 0)[0][0])
+    return 1 if np.cos(np.deg2rad(rest[trunk])) >= 0 else -1
+
+
 def _limits(prof, rest, parent) -> dict:
+    face = facing(prof, rest)
     lim, lo, hi = [], [], []
     for i, s in enumerate(prof.segments):
         key = s.joint.split("_")[0]
         if parent[i] < 0 or key not in JOINT_LIMITS:
             continue
         kind, a, b = JOINT_LIMITS[key]
-        base = rest[i] - rest[parent[i]] if kind == "rest" else 0.0
         if kind == "rest":
-            base = (base + 180.0) % 360.0 - 180.0
+            base = (rest[i] - rest[parent[i]] + 180.0) % 360.0 - 180.0
+            a, b = base + a, base + b
+        elif face < 0:  # the mirror image: relative angles change sign
+            a, b = -b, -a
+        if key == "ankle":
+            if face > 0:
+                a = max(a, ANKLE_CALF_END)
+            else:
+                b = min(b, -ANKLE_CALF_END)
         lim.append(i)
-        lo.append(base + a)
-        hi.append(base + b)
-    return {"limited": np.array(lim, np.int64), "rel_min": np.array(lo), "rel_max": np.array(hi)}
+        lo.append(a)
+        hi.append(b)
+    return {"limited": np.array(lim, np.int64), "rel_min": np.array(lo), "rel_max": np.array(hi),
+            "facing": face}
 
 
 # Which side of the athlete faces the camera. A segment is hidden (its angle unmeasurable) only
@@ -130,6 +165,7 @@ class Rig:
     limited: np.ndarray  # segments with a joint limit against their parent
     rel_min: np.ndarray
     rel_max: np.ndarray
+    facing: int  # +1: the athlete's front faces +u once upright (joint limits mirror for -1)
     waist: tuple[int, int]  # (root, its main child): the joint the silhouette hardly sees
     waist_rest: float  # their angle difference in the key frame
     front_hiders: np.ndarray | None = None  # (S,) the hiders nearer the camera (see depth_order)

@@ -165,7 +165,7 @@ def _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv,
 
 @njit(cache=True, nogil=True)
 def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f, off_f, parent, joint_off, distal_local,
-                   order, members, main_child, root_uv, th, pred, half_range, coarse_step, fine_only, coupled,
+                   order, members, main_child, root_uv, th, pred, half_range, coarse_step, fine_only, coupled_half,
                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk):
     """Angle of ``members[0]`` (its subtree follows); ``th`` is updated in place."""
     n = th.shape[0]
@@ -228,30 +228,46 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
             th[j] = best[j]
         known = be
     c = main_child[seg]
-    if c >= 0 and coupled:
-        _place(J, th, order, parent, joint_off)
-        half = 0.5 if fine_only else 1.0
-        k = int(round(2.0 * half / 0.25)) + 1
-        be = 1e300
-        for i in range(k):
-            d = -half + i * 0.25
-            if d == 0.0 and known < 1e299:
-                e = known
-                for j in range(n):
-                    cand[j] = th[j]
+    if c >= 0 and coupled_half > 0.0:
+        # the joint to the main child slides while the child's far end stays: an upper arm and
+        # forearm wrong by +7 and -12 (the elbow bent where the arm is straight) keep the hand in
+        # place, so each alone is at its best; only this move undoes it. Wide on the coarse points
+        # at 2 deg first (first sweep: a wide move shifts interiors too), then +-1 deg at 0.25 on
+        # the outline band (+-0.5 in later sweeps).
+        for sub in range(2):
+            if sub == 0 and (fine_only or coupled_half <= 1.0):
+                continue
+            wide = sub == 0
+            if wide:
+                half, step = coupled_half, 2.0
             else:
-                _coupled(th, J, seg, c, d, joint_off, distal_local, cand)
-                pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
-                if pe >= 1e12:
-                    continue
-                tagbox[0] += 1
-                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
-            if e < be:
-                be = e
-                for j in range(n):
-                    best[j] = cand[j]
-        for j in range(n):
-            th[j] = best[j]
+                half, step = (0.5 if fine_only else 1.0), 0.25
+            _place(J, th, order, parent, joint_off)
+            k = int(round(2.0 * half / step)) + 1
+            be = 1e300
+            for i in range(k):
+                d = -half + i * step
+                if d == 0.0 and known < 1e299 and not wide:
+                    e = known
+                    for j in range(n):
+                        cand[j] = th[j]
+                else:
+                    _coupled(th, J, seg, c, d, joint_off, distal_local, cand)
+                    pe = prior(cand, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk)
+                    if pe >= 1e12:
+                        continue
+                    tagbox[0] += 1
+                    if wide:
+                        e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, members, J, su, sv, cand, Jw, 4.0) + pe
+                    else:
+                        e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
+                if e < be:
+                    be = e
+                    for j in range(n):
+                        best[j] = cand[j]
+            for j in range(n):
+                th[j] = best[j]
+            known = 1e300 if wide else be
     _place(J, th, order, parent, joint_off)
     render(cover, mark, pts_f, off_f, members, th, J, +1)
 

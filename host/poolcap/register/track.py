@@ -40,6 +40,12 @@ from .rig import Rig
 # the silhouette shows it well: any stiffness there measured worse (jog and sprint: hip 2.7 and
 # 11.9° RMSE at 1.0, 2.1 and 3.2° free). Measured on rendered scenes (make bench-register).
 WAIST = {"front_crawl": 3.0, "butterfly": 0.3, "running": 0.0}
+# How far an elbow slides (the hand held) in a frame's first sweep, per profile. Butterfly's arms
+# are both in view and bend in step: +-10° undoes the elbow bent where the arm is straight (6
+# renderings, mean RMSE upper arm 2.22 -> 1.76°, forearm 2.83 -> 2.18°). In front crawl the far
+# arm's forearm is behind the trunk half the time, nothing holds its elbow there, and the wide
+# slide lost more than it won (9 renderings: far arm 2.46 -> 2.96°), so it stays at +-1°.
+COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 
 
 @dataclass
@@ -57,6 +63,8 @@ class TrackParams:
     occluded_below: float = 0.25  # exposed share below which a segment is occluded
     sweeps: int = 2
     coupled_limbs: bool = True  # also slide the joints between limb segments (not only the waist)
+    coupled_range_deg: float | None = None  # ... this far in a frame's first sweep (arms; None = the profile's, COUPLED)
+    coupled_wide_legs: bool = False  # ... and the legs too
     unexplained_share: float = 0.03  # re-search lost segments when this share of the silhouette is unexplained
     recover_gain_px: float = 15.0  # ... and keep a new angle only if eq. 7 drops by this much
     recover_gain_share: float = 0.1  # ... or by this share of the limb's points, if more
@@ -77,6 +85,10 @@ class TrackParams:
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
     recover_velocity_reset_deg: float = 10.0  # a segment re-placed this far starts the next frame at rest
+    retrace: bool = True  # a re-placed limb is tracked back over the frames before it (retrace.py)
+    retrace_max_frames: int = 60  # ... at most this far
+    retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
+    retrace_misses: int = 3  # ... until this many frames in a row gain nothing
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrackParams":
@@ -90,6 +102,7 @@ class PoseResult:
     objective: float  # eq. 7 (pixels)
     stats: np.ndarray  # (S, 4): points, under water, on silhouette, exposed
     refits: int = 0
+    replaced: tuple = ()  # limbs (their first segment) the lost-limb search re-placed this frame
 
     @property
     def under_water(self) -> np.ndarray:
@@ -116,10 +129,12 @@ class Tracker:
         self.rig = rig
         self.shape = tuple(shape)
         self.p = params or TrackParams()
-        if self.p.waist_stiffness_px_per_deg2 is None:
-            from dataclasses import replace
+        from dataclasses import replace
 
+        if self.p.waist_stiffness_px_per_deg2 is None:
             self.p = replace(self.p, waist_stiffness_px_per_deg2=WAIST.get(rig.prof.name, 1.0))
+        if self.p.coupled_range_deg is None:
+            self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
         self.cover = np.zeros(self.shape, np.int16)
         self.mark = np.zeros(self.shape, np.int32)
         self._box = (slice(0, self.shape[0]), slice(0, self.shape[1]))
@@ -158,6 +173,14 @@ class Tracker:
         self._core = np.array([int(s) for s in rig.order if int(s) not in limbset], np.int64)
         self._limbs_all = np.array([int(s) for s in rig.order if int(s) in limbset], np.int64)
         self._pre_recover = np.zeros(rig.n)
+        self._replaced: list[int] = []
+        # how far the joint to a segment's main child slides in the first sweep: wide for the
+        # arms (an elbow bent where the arm is straight, the hand in place), not for the legs,
+        # which cross each other every kick in a side view: the other leg's pixels hold a knee
+        # bent that way just as well (front crawl: thigh and shank 15° off over 8 frames)
+        wide = self.p.coupled_range_deg if self.p.coupled_wide_legs else 1.0
+        self._coupled_half = np.array([0.0 if not self.p.coupled_limbs else
+                                       (self.p.coupled_range_deg if arm[i] else wide) for i in range(rig.n)])
 
     # ---- state ----------------------------------------------------------------------------------
     def reset(self, root_uv, theta) -> None:
@@ -259,7 +282,7 @@ class Tracker:
                          rig.pts_half, rig.off_half, rig.pts, rig.off, rig.parent, rig.joint_off,
                          rig.distal_local, rig.order, rig.subtrees[seg], rig.main_child, root_uv, theta,
                          pred, half_range, self.p.coarse_step_deg if half_range <= 60 else 3.0,
-                         fine_only, self.p.coupled_limbs, *self._prior_args(lam))
+                         fine_only, self._coupled_half[seg], *self._prior_args(lam))
 
     def stats(self, sil, valid, root_uv, theta, *, internal: bool = False) -> np.ndarray:
         """Per segment (S, 4): points, in the valid region, on the silhouette, exposed to the camera
@@ -312,6 +335,7 @@ class Tracker:
             self._sweep(cost, root_uv, theta, pred, rng, fine_only=sweep > 0)
         st = self.stats(sil, valid, root_uv, theta, internal=True)
         refits = 0
+        self._replaced = []
         if not wide:
             theta, st, refits = self._recover(sil, valid, cost, root_uv, theta, st)
         # inside the rest of the body (every other segment counts here, near or far)
@@ -321,7 +345,32 @@ class Tracker:
         else:
             st = self.stats(sil, valid, root_uv, theta)
         e = self.objective(cost, root_uv, theta) + float(sil[valid].sum())
-        return PoseResult(root_uv, theta, e, st, refits)
+        return PoseResult(root_uv, theta, e, st, refits, tuple(self._replaced))
+
+    def fit_limb(self, sil: np.ndarray, valid: np.ndarray, root_uv, theta, pred, top: int, *, omega=None):
+        """Re-fit one limb (``top`` and the segments below it) from ``pred`` with the rest of the
+        body held at ``theta``; returns the new angles and eq. 7 of both poses (minus |f|), new
+        first. The same 1-D chain searches as a frame's sweeps, for :mod:`.retrace`."""
+        rig, p = self.rig, self.p
+        sil = np.ascontiguousarray(sil, dtype=np.bool_)
+        valid = np.ascontiguousarray(valid, dtype=np.bool_)
+        cost = cost_map(sil, valid)
+        self._set_box(root_uv)
+        root_uv = np.array(root_uv, float)
+        held = np.array(theta, float)
+        members = set(int(m) for m in rig.subtrees[top])
+        chain = [int(m) for m in rig.order if int(m) in members]
+        new = held.copy()
+        new[chain] = np.asarray(pred, float)[chain]
+        guide = new.copy()
+        omega = np.zeros_like(new) if omega is None else np.abs(omega)
+        rng = np.clip(p.min_range_deg + 2.0 * omega, p.min_range_deg, p.max_range_deg)
+        for sweep in range(p.sweeps):
+            self._clear_cover()
+            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, new, self.joints(root_uv, new), 1)
+            for seg in chain:
+                self._segment(cost, root_uv, new, guide, seg, float(rng[seg]), sweep > 0)
+        return new, self.objective(cost, root_uv, new), self.objective(cost, root_uv, held)
 
     def _recover(self, sil, valid, cost, root_uv, theta, st):
         """Re-search lost segments.
@@ -366,6 +415,7 @@ class Tracker:
                         theta, e_best, found = trial, e, True
             if found:
                 kept += 1
+                self._replaced.append(seg)
                 moved = np.abs(theta - self._pre_recover) > p.recover_velocity_reset_deg
                 self._velocity_reset |= moved
             else:
