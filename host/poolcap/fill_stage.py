@@ -4,7 +4,8 @@ motion the later stages read.
 Parameters (section ``[fill]``): ``p`` (0.8), ``smooth_measured`` (false), ``max_gap_s``
 (longest gap filled, default 2 s), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
-counts as not measured; 0 turns it off).
+counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
+1/this s: 30 for swimming, 120 for running, `fill.time_unit_hz`).
 
 Outputs: ``motion.npz`` (the track the kinematics stage reads: ``segment_names``, ``sequence``, ``timestamp_ns``, ``theta_deg``
 continuous, ``filled``, ``missing``, ``joint_names``, ``joint_angles_deg``, ``root_uv``,
@@ -41,7 +42,7 @@ def run(ctx) -> None:
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
-    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)), fps=fps, unit_hz=time_unit_hz(prof.name),
+    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
                       max_gap=max_gap)
     theta = res.theta
     jn, ja = joint_angles(prof, theta)

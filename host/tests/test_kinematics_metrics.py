@@ -122,6 +122,20 @@ def test_rotation_period_survives_swapped_arms_and_missed_passages():
     assert np.allclose(cycles.fill_missed_cycles(starts, None), starts)
 
 
+def test_rotation_period_survives_an_arm_lost_in_the_same_phase_of_every_cycle():
+    from poolcap.kinematics import cycles
+
+    t = np.arange(0, 8.0, 1 / 120)
+    T = 1.6
+    right = -360.0 * t / T
+    left = right + 180.0
+    # the far arm stuck where it was lost for 40 % of every cycle: the sum of the two angles then
+    # repeats once per cycle, not twice, and alone would read half the stroke rate
+    lost = (t % T) > 0.6 * T
+    stuck = np.where(lost, left[np.searchsorted(t, (t // T) * T + 0.6 * T).clip(0, len(t) - 1)], left)
+    assert abs(cycles.rotation_period(t, [right, stuck]) - T) < 0.03
+
+
 def test_phase_locked_starts_follow_the_arm_and_ignore_a_lost_stretch():
     from poolcap.kinematics import cycles
 

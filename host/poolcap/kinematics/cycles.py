@@ -75,33 +75,44 @@ def rotation_cycles(t: np.ndarray, angle_deg: np.ndarray, *, start_deg: float = 
 
 def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float = MIN_CYCLE_S,
                     max_s: float = 4.0) -> float | None:
-    """The period of the arms' turning (s), from an autocorrelation over the whole trial.
+    """The period of the arms' turning (s), from autocorrelations over the whole trial.
 
     A stretch where the registration lost an arm lowers the correlation but does not move its
-    peak, whereas counting passages misses a cycle there. With both arms (front crawl) the signal
-    is the sum of their angles: it turns at twice the stroke rate whatever the arms' phase lag,
-    and it is the same when the registration has swapped them (which, with arms in opposition,
-    would otherwise look like a half-cycle jump). ``None`` when nothing periodic is found
-    between ``min_s`` and ``max_s``.
+    peak, whereas counting passages misses a cycle there. Three signals vote, as directions on
+    the unit circle (whole turns miscounted do not matter): each arm alone, turning once per
+    cycle, and with two arms (front crawl) the sum of their angles, which turns twice per cycle
+    whatever their phase lag and is the same when the registration has swapped them. Their
+    correlations at each candidate period are averaged: one arm lost in the same phase of every
+    cycle makes the sum repeat only once per cycle (read alone, half the stroke rate), while
+    each arm alone still repeats once per cycle. ``None`` when nothing periodic is found between
+    ``min_s`` and ``max_s``.
     """
     t = np.asarray(t, float)
     arms = [np.asarray(a, float) for a in arms_deg]
     if len(t) < 4 or not arms:
         return None
-    a = arms[0] + arms[1] if len(arms) == 2 else arms[0]
-    per_turn = 2.0 if len(arms) == 2 else 1.0
-    ok = np.isfinite(a)
-    if ok.sum() < len(a) // 2:
-        return None
+    signals = [(a, 1) for a in arms]
+    if len(arms) == 2:
+        signals.append((arms[0] + arms[1], 2))
     dt = float(np.median(np.diff(t)))
     grid = np.arange(t[0], t[-1], dt)
-    lags = np.arange(max(int(min_s / per_turn / dt), 1), min(int(max_s / per_turn / dt), len(grid) // 2))
+    lags = np.arange(max(int(min_s / dt), 2), min(int(max_s / dt), len(grid) // 2))
     if len(lags) < 3:
         return None
-    z = np.exp(1j * np.deg2rad(np.interp(grid, t[ok], a[ok])))
-    z = z - z.mean()  # what turns, not where it rests (a stuck estimate correlates at every lag)
-    z = z / max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-9)
-    acc = np.array([np.real(np.mean(z[:-k] * np.conj(z[k:]))) for k in lags])
+    votes = []
+    for a, turns in signals:
+        ok = np.isfinite(a)
+        if ok.sum() < len(a) // 2:
+            continue
+        z = np.exp(1j * np.deg2rad(np.interp(grid, t[ok], a[ok])))
+        z = z - z.mean()  # what turns, not where it rests (a stuck estimate correlates at every lag)
+        z = z / max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-9)
+        # a signal turning twice per cycle is read at half the candidate period
+        k = np.maximum(np.round(lags / turns).astype(int), 1)
+        votes.append(np.array([np.real(np.mean(z[:-j] * np.conj(z[j:]))) for j in k]))
+    if not votes:
+        return None
+    acc = np.mean(votes, axis=0)
     best = float(acc.max())
     if best <= 0.2:
         return None
@@ -113,7 +124,7 @@ def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float =
         return None
     lag = lags[np.array(peaks)] * dt
     n = np.maximum(np.round(lag / lag[0]), 1.0)
-    return float(np.sum(n * lag) / np.sum(n * n) * per_turn)
+    return float(np.sum(n * lag) / np.sum(n * n))
 
 
 def phase_locked_starts(t: np.ndarray, angle_deg: np.ndarray, period_s: float, *, start_deg: float = 0.0) -> np.ndarray:
