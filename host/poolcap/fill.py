@@ -41,13 +41,21 @@ TIME_UNIT_HZ = 30.0  # the abscissa's unit for p: 1/30 s (see the module's docst
 TIME_UNIT_HZ_BY_PROFILE = {"running": 120.0}
 
 
+def turning_segments(prof) -> list[int]:
+    """Segments that turn whole circles one way: a swimmer's arms (upper arm, forearm, hand)."""
+    if prof.name not in ("front_crawl", "butterfly"):
+        return []
+    return [i for i, n in enumerate(prof.names) if n.startswith(("upper_arm", "forearm", "hand"))]
+
+
 def time_unit_hz(profile: str) -> float:
     """The abscissa's unit for ``p`` for a profile (1/Hz seconds)."""
     return TIME_UNIT_HZ_BY_PROFILE.get(profile, TIME_UNIT_HZ)
 
 
 def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = False,
-                max_gap: int | None = None, fps: float | None = None, unit_hz: float = TIME_UNIT_HZ) -> Filled:
+                max_gap: int | None = None, fps: float | None = None, unit_hz: float = TIME_UNIT_HZ,
+                turning: list[int] | None = None) -> Filled:
     """Fill the flagged frames of every column of ``theta`` (F, S) from the others.
 
     Parameters
@@ -57,6 +65,8 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
     p : csaps smoothing parameter in (0, 1]; 1 interpolates, 0 is the least-squares line.
     max_gap : longest run of flagged frames to fill (None: any); longer runs stay NaN and are
         reported as missing.
+    turning : columns of segments that turn whole circles in one direction (front crawl and
+        butterfly arms): across each gap their turns are re-counted (:func:`count_turns_across_gaps`).
     fps : the frame rate; ``p`` then applies to time in units of 1/``unit_hz`` s (None: frames;
         :func:`time_unit_hz` gives a profile's unit).
     """
@@ -66,6 +76,8 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
         raise UserError(f"fill: smoothing parameter p = {p} must be in (0, 1] (the thesis uses 0.8)")
     theta = np.asarray(theta, float)
     flagged = np.asarray(flagged, bool) | ~np.isfinite(theta)
+    if turning:
+        theta = count_turns_across_gaps(theta, flagged, turning)
     F, S = theta.shape
     out = theta.copy()
     filled = np.zeros((F, S), bool)
@@ -100,6 +112,35 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
         if smooth_measured:
             out[good, s] = est[good]
     return Filled(out, filled, missing)
+
+
+def count_turns_across_gaps(theta: np.ndarray, flagged: np.ndarray, columns: list[int]) -> np.ndarray:
+    """Re-count whole turns across each gap of a segment that turns one way (a swimmer's arm).
+
+    Above the water in the recovery (70 frames at 120 fps) the tracker's continuous angle is a
+    guess; when the arm is found again its angle is right modulo 360°, but the turns counted in
+    between may not be, and a spline through them swings the arm backward through the recovery
+    (the stroke then reads slower than it is). Across each gap the angles after it are shifted
+    by the whole turns that bring the jump nearest to what the arm's typical rate over the trial
+    (the median frame-to-frame change of its measured angle) predicts for the gap's length.
+    Wrapped angles do not change; a short gap, where the prediction is small, keeps its count.
+    """
+    out = np.array(theta, float, copy=True)
+    F = len(out)
+    for s in columns:
+        good = ~flagged[:, s] & np.isfinite(out[:, s])
+        both = good[1:] & good[:-1]
+        if both.sum() < 10:
+            continue
+        rate = float(np.median(np.diff(out[:, s])[both]))
+        for a, b in _runs(~good):
+            if a == 0 or b >= F:
+                continue
+            jump = out[b, s] - out[a - 1, s]
+            k = np.round((rate * (b - a + 1) - jump) / 360.0)
+            if k:
+                out[b:, s] += 360.0 * k
+    return out
 
 
 def outliers(theta: np.ndarray, flagged: np.ndarray, *, window: int = 9, threshold_deg: float = 6.0) -> np.ndarray:

@@ -24,7 +24,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz
+    from .fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz, turning_segments
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -43,6 +43,7 @@ def run(ctx) -> None:
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
     res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
+                      turning=turning_segments(prof),
                       max_gap=max_gap)
     theta = res.theta
     jn, ja = joint_angles(prof, theta)

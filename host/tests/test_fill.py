@@ -68,3 +68,25 @@ def test_smoothing_is_set_in_time_not_in_frames():
     assert np.allclose(fill_angles(theta, flagged, fps=30.0).theta, fill_angles(theta, flagged).theta)
     with pytest.raises(UserError, match="frame rate"):
         fill_angles(theta, flagged, fps=0.0)
+
+
+def test_an_arm_keeps_turning_its_way_through_a_recovery_it_was_not_seen_in():
+    from poolcap.fill import count_turns_across_gaps
+
+    # an arm turning -3°/frame; above the water for 70 frames the tracker's count of turns went
+    # wrong: found again, its angle is right modulo 360 but a turn short
+    truth = -3.0 * np.arange(300.0)
+    theta = truth.copy()
+    theta[170:] += 360.0
+    flagged = np.zeros(300, bool)
+    flagged[100:170] = True
+    fixed = count_turns_across_gaps(theta[:, None], flagged[:, None], [0])[:, 0]
+    assert np.allclose(fixed[170:], truth[170:])
+    filled = fill_angles(theta[:, None], flagged[:, None], turning=[0]).theta[:, 0]
+    assert np.abs(filled - truth).max() < 1.0  # through the gap the arm turns on, not back
+    # less than half a turn from the prediction is never touched: a re-placed arm's real jump stays
+    theta2 = truth.copy()
+    theta2[205:] += 100.0
+    flagged2 = np.zeros(300, bool)
+    flagged2[200:205] = True
+    assert np.allclose(count_turns_across_gaps(theta2[:, None], flagged2[:, None], [0])[:, 0], theta2)

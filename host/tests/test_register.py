@@ -158,31 +158,6 @@ def test_joint_limits_follow_the_way_the_athlete_faces():
             lo, hi = lim["shank_r"]
             assert (lo < -90 < hi) if face > 0 else (lo < 90 < hi)
             assert not (lo < -90 * -face < hi)
-            # the foot turns past in line with the shank toward the calf by 20° at most
-            lo, hi = lim["foot_r"]
-            assert (lo >= -20.0) if face > 0 else (hi <= 20.0)
-
-
-def test_a_foot_does_not_escape_into_the_air_turned_toward_the_calf():
-    # a swimmer's foot at the surface (front crawl, facing +u): the only silhouette left of it is
-    # its under-water half; turned 45° back toward the calf it would sit above the surface, where
-    # it costs nothing. The ankle's end keeps it on the leg's line.
-    from poolcap.model.template import neutral_pose
-
-    prof = body.FRONT_CRAWL
-    th = neutral_pose(prof, 1)
-    m, _ = template_model(prof, th)
-    rig = Rig.from_model(m)
-    tr = Tracker(rig, (H, W))
-    foot = prof.index("foot_r")
-    t = rig.rest_pose()[1].copy()
-    bent = t.copy()
-    bent[foot] -= 45.0  # toward the calf: for this swimmer (toes to -u) the foot turns clockwise
-    prior = tr._prior_args()
-    from poolcap.register.search import prior as joint_prior
-
-    assert joint_prior(bent, bent, *prior[:1], rig.limited, rig.parent, *prior[2:]) > 1e3
-    assert joint_prior(t, t, *prior[:1], rig.limited, rig.parent, *prior[2:]) < 1.0
 
 
 def test_the_elbow_slides_out_of_a_compensating_bend():

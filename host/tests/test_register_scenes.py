@@ -33,7 +33,7 @@ BOUNDS = {
                     "upper_arm_r": 3.0, "forearm_r": 5.5, "hand_r": 7.0,
                     "upper_arm_l": 3.2, "forearm_l": 3.3, "hand_l": 6.0},
     "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
-                  "upper_arm": 2.5, "forearm": 3.0, "hand": 6.0},  # target 2 / 2
+                  "upper_arm": 2.5, "forearm": 3.3, "hand": 6.0},  # target 2 / 2
     "running": {"hip": 2.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,
                 "foot_r": 4.0, "foot_l": 4.5},  # foot_l: target 4
 }

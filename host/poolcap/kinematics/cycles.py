@@ -74,57 +74,49 @@ def rotation_cycles(t: np.ndarray, angle_deg: np.ndarray, *, start_deg: float = 
 
 
 def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float = MIN_CYCLE_S,
-                    max_s: float = 4.0) -> float | None:
-    """The period of the arms' turning (s), from autocorrelations over the whole trial.
+                    max_s: float = 4.0, step_hz: float = 0.001) -> float | None:
+    """The period of the arms' turning (s): the frequency at which they turn, over the whole trial.
 
-    A stretch where the registration lost an arm lowers the correlation but does not move its
-    peak, whereas counting passages misses a cycle there. Three signals vote, as directions on
-    the unit circle (whole turns miscounted do not matter): each arm alone, turning once per
-    cycle, and with two arms (front crawl) the sum of their angles, which turns twice per cycle
-    whatever their phase lag and is the same when the registration has swapped them. Their
-    correlations at each candidate period are averaged: one arm lost in the same phase of every
-    cycle makes the sum repeat only once per cycle (read alone, half the stroke rate), while
-    each arm alone still repeats once per cycle. ``None`` when nothing periodic is found between
-    ``min_s`` and ``max_s``.
+    Each arm's direction on the unit circle, ``exp(i theta)``, turns once per cycle: its
+    spectrum peaks at the stroke frequency (either sign: the way it turns). A stretch where the
+    registration lost an arm, even in the same phase of every cycle, adds power only at
+    multiples of that frequency, never below it, so the peak is the stroke itself and not half of
+    it (an autocorrelation has a peak at every multiple of the period, and one lost in a stretch
+    every cycle can make the second the highest). With two arms (front crawl) the sum of their
+    angles, which turns twice per cycle whatever their phase lag and is the same when the
+    registration has swapped them, adds its power at twice the frequency. Whole turns miscounted
+    do not matter. ``None`` when nothing turns between ``min_s`` and ``max_s``.
     """
     t = np.asarray(t, float)
     arms = [np.asarray(a, float) for a in arms_deg]
-    if len(t) < 4 or not arms:
+    if len(t) < 4 or not arms or not t[-1] - t[0] >= min_s:
         return None
-    signals = [(a, 1) for a in arms]
+    signals = [(a, 1.0) for a in arms]
     if len(arms) == 2:
-        signals.append((arms[0] + arms[1], 2))
+        signals.append((arms[0] + arms[1], 2.0))
     dt = float(np.median(np.diff(t)))
-    grid = np.arange(t[0], t[-1], dt)
-    lags = np.arange(max(int(min_s / dt), 2), min(int(max_s / dt), len(grid) // 2))
-    if len(lags) < 3:
-        return None
-    votes = []
+    grid = np.arange(t[0], t[-1], dt) - t[0]
+    freqs = np.arange(1.0 / max_s, 1.0 / min_s + step_hz, step_hz)
+    power = np.zeros((2, len(freqs)))
+    used = 0
     for a, turns in signals:
         ok = np.isfinite(a)
         if ok.sum() < len(a) // 2:
             continue
-        z = np.exp(1j * np.deg2rad(np.interp(grid, t[ok], a[ok])))
-        z = z - z.mean()  # what turns, not where it rests (a stuck estimate correlates at every lag)
-        z = z / max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-9)
-        # a signal turning twice per cycle is read at half the candidate period
-        k = np.maximum(np.round(lags / turns).astype(int), 1)
-        votes.append(np.array([np.real(np.mean(z[:-j] * np.conj(z[j:]))) for j in k]))
-    if not votes:
+        z = np.exp(1j * np.deg2rad(np.interp(grid + t[0], t[ok], a[ok])))
+        z = z - z.mean()  # what turns, not where it rests
+        for k, sign in enumerate((1.0, -1.0)):
+            # the demodulated mean, frequency by frequency (a DTFT on a fine grid)
+            basis = np.exp(-1j * 2.0 * np.pi * sign * turns * np.outer(freqs, grid))
+            power[k] += np.abs(basis @ z / len(z)) ** 2
+        used += 1
+    if not used:
         return None
-    acc = np.mean(votes, axis=0)
-    best = float(acc.max())
-    if best <= 0.2:
+    power /= used
+    k, j = np.unravel_index(int(np.argmax(power)), power.shape)
+    if power[k, j] < 0.05:  # nothing turns: a unit vector turning steadily has power 1
         return None
-    # every clear peak is a multiple of the period: the first one gives it roughly (a lost stretch
-    # can make a multiple correlate better than the period itself), all of them together exactly
-    peaks = [j for j in range(len(acc)) if acc[j] >= max(0.2, 0.5 * best)
-             and (j == 0 or acc[j] >= acc[j - 1]) and (j == len(acc) - 1 or acc[j] >= acc[j + 1])]
-    if not peaks:
-        return None
-    lag = lags[np.array(peaks)] * dt
-    n = np.maximum(np.round(lag / lag[0]), 1.0)
-    return float(np.sum(n * lag) / np.sum(n * n))
+    return float(1.0 / freqs[j])
 
 
 def phase_locked_starts(t: np.ndarray, angle_deg: np.ndarray, period_s: float, *, start_deg: float = 0.0) -> np.ndarray:

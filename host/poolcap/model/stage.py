@@ -19,13 +19,20 @@ NAME = "model"
 REQUIRES: list[str] = []
 
 
-def choose_key_frame(masks, valid) -> int:
+def choose_key_frame(masks, valid, near_best: float = 0.95) -> int:
+    """The key frame: the most of the athlete under water (every segment's shape is in view),
+    between 10 % and 90 % of the recording; of the frames within ``near_best`` of that area, the
+    one nearest the middle, since registration tracks from the key frame both ways and a tracker
+    loses a limb more often the further it runs (a key frame near one end doubles the longest run).
+    """
     import numpy as np
 
     n = len(masks)
     lo, hi = int(0.1 * n), max(int(0.9 * n), int(0.1 * n) + 1)
-    areas = [np.count_nonzero(masks.mask(i) & valid) for i in range(lo, hi)]
-    return lo + int(np.argmax(areas))
+    areas = np.array([np.count_nonzero(masks.mask(i) & valid) for i in range(lo, hi)], float)
+    good = np.flatnonzero(areas >= near_best * areas.max())
+    frames = lo + good
+    return int(frames[np.argmin(np.abs(frames - (n - 1) / 2.0))])
 
 
 def facing_from_motion(masks, min_travel_body_lengths: float = 0.5) -> int | None:

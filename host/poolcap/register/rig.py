@@ -79,13 +79,11 @@ def rot(theta_deg):
     return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)
 
 
-# The ankle's end toward the calf, facing +u (0 = the foot in line with the shank, +90 =
-# neutral): a foot turns past in line only by the little more plantarflexion swimmers have. A
-# foot near the surface otherwise escapes into the air, where it costs nothing, turned back toward
-# the calf (front crawl: 50° off for 15 frames). Intersected with the "rest" range above; toward
-# the shin that range alone applies (a sprinter's foot reaches +124° at mid-stance, and a cap at
-# +130° measured worse there).
-ANKLE_CALF_END = -20.0
+# Tried and left out: an ankle end 20° past in line toward the calf, so that a foot at the
+# surface cannot escape into the air turned back (where it costs nothing). On the rendered scenes
+# the feet measured better (front crawl 3.5 / 4.1 -> 2.8 / 3.2° mean RMSE), but on the demo's
+# device recording the leg then escaped by the knee instead, the whole body's fit followed, and
+# the arms were lost: stroke rate 24-29 instead of 34-37 cycles/min (true 36) in 3 of 3 runs.
 
 
 def facing(prof, rest) -> int:
@@ -118,11 +116,6 @@ def _limits(prof, rest, parent) -> dict:
             a, b = base + a, base + b
         elif face < 0:  # the mirror image: relative angles change sign
             a, b = -b, -a
-        if key == "ankle":
-            if face > 0:
-                a = max(a, ANKLE_CALF_END)
-            else:
-                b = min(b, -ANKLE_CALF_END)
         lim.append(i)
         lo.append(a)
         hi.append(b)
