@@ -77,23 +77,24 @@ def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float =
                     max_s: float = 4.0, step_hz: float = 0.001) -> float | None:
     """The period of the arms' turning (s): the frequency at which they turn, over the whole trial.
 
-    Each arm's direction on the unit circle, ``exp(i theta)``, turns once per cycle: its
-    spectrum peaks at the stroke frequency (either sign: the way it turns). A stretch where the
+    An arm's direction on the unit circle, ``exp(i theta)``, turns once per cycle: its spectrum
+    peaks at the stroke frequency (either sign: the way it turns). A stretch where the
     registration lost an arm, even in the same phase of every cycle, adds power only at
     multiples of that frequency, never below it, so the peak is the stroke itself and not half of
-    it (an autocorrelation has a peak at every multiple of the period, and one lost in a stretch
-    every cycle can make the second the highest). With two arms (front crawl) the sum of their
-    angles, which turns twice per cycle whatever their phase lag and is the same when the
-    registration has swapped them, adds its power at twice the frequency. Whole turns miscounted
+    it (an autocorrelation has a peak at every multiple of the period, and an arm lost for a
+    stretch of every cycle can make the second the highest). With two arms (front crawl) the
+    signal is the sum of their angles, which turns twice per cycle whatever their phase lag and
+    is the same when the registration has swapped them (each arm alone would jump half a turn at
+    every swap: on the demo's recording, stretches of a second or more). Whole turns miscounted
     do not matter. ``None`` when nothing turns between ``min_s`` and ``max_s``.
     """
     t = np.asarray(t, float)
     arms = [np.asarray(a, float) for a in arms_deg]
     if len(t) < 4 or not arms or not t[-1] - t[0] >= min_s:
         return None
-    signals = [(a, 1.0) for a in arms]
-    if len(arms) == 2:
-        signals.append((arms[0] + arms[1], 2.0))
+    # two arms: their sum alone (swapped labels, the registration's commonest slip with arms in
+    # opposition, leave it unchanged; each arm alone then jumps half a turn at every swap)
+    signals = [(arms[0] + arms[1], 2.0)] if len(arms) == 2 else [(arms[0], 1.0)]
     dt = float(np.median(np.diff(t)))
     grid = np.arange(t[0], t[-1], dt) - t[0]
     freqs = np.arange(1.0 / max_s, 1.0 / min_s + step_hz, step_hz)
