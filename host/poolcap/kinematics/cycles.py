@@ -146,12 +146,17 @@ def phase_locked_starts(t: np.ndarray, angle_deg: np.ndarray, period_s: float, *
     return starts[(starts >= t[0]) & (starts <= t[-1])]
 
 
-def consistent(starts: np.ndarray, period_s: float | None, *, tolerance: float = 0.25) -> bool:
-    """Every cycle between the starts lasts the period within ``tolerance`` (a share of it)."""
+def consistent(starts: np.ndarray, period_s: float | None, *, tolerance: float = 0.25,
+               mean_tolerance: float = 0.08) -> bool:
+    """Every cycle between the starts lasts the period within ``tolerance`` (a share of it), and
+    on average within ``mean_tolerance``: a swimmer's strokes vary a few per cent in a trial, so
+    passages that average 15 % longer than the whole trial's period have misplaced one (the demo:
+    2 cycles of 2.0 s where the period is 1.72 s, a stroke rate of 30 instead of 35 cycles/min)."""
     if period_s is None or len(starts) < 2:
         return True
     d = np.diff(np.asarray(starts, float))
-    return bool(np.all(np.abs(d / period_s - 1.0) <= tolerance))
+    return bool(np.all(np.abs(d / period_s - 1.0) <= tolerance)
+                and abs(float(np.mean(d)) / period_s - 1.0) <= mean_tolerance)
 
 
 def fill_missed_cycles(starts: np.ndarray, period_s: float | None) -> np.ndarray:
