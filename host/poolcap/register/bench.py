@@ -84,11 +84,13 @@ def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None
     model = clicked_model(scene, k)
     mask = ~scene.above_water & ~scene.occluded
     out = {}
+    _warm_up(scene, model, k, params)
     reg = register_sequence(scene.sil, scene.valid, model, key_index=k, mode="default", params=params)
     est = finish(reg, scene, k)
+    tracked = np.delete(reg.cpu_s, k)  # the key frame is fitted from the model's own pose, once
     out["default"] = {"rows": segment_table(est, scene.angles, scene.names, mask),
                       "swaps": count_swaps(est, scene.angles, scene.names, mask),
-                      "cpu_per_frame": float(np.nanmean(reg.cpu_s[1:])), "frames": len(scene)}
+                      "cpu_per_frame": float(np.nanmean(tracked)), "frames": len(scene)}
     if pso_frames:
         sl = slice(k, min(k + pso_frames, len(scene)))
         sub = _Sub(scene, sl)
@@ -124,6 +126,22 @@ def _pooled(runs: list[dict]) -> dict:
                           cpu_per_frame=float(np.mean([run["default"]["cpu_per_frame"] for run in runs])))
     out["seeds"] = len(runs)
     return out
+
+
+_WARM: set = set()
+
+
+def _warm_up(scene, model, k: int, params) -> None:
+    """Run the tracker once on a few frames before timing it: the compiled kernels' one-time
+    start-up in a process (numba loading them, ~0.5 s in all) is not per-frame work, and counted
+    in the first scene's frames it read 95 frames/s where the tracking runs at ~120."""
+    from .pipeline import register_sequence
+
+    if scene.profile in _WARM:
+        return
+    lo = max(k - 4, 0)
+    register_sequence(scene.sil[lo:lo + 12], scene.valid[lo:lo + 12], model, key_index=k - lo, params=params)
+    _WARM.add(scene.profile)
 
 
 class _Sub:
