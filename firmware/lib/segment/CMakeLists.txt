@@ -2,6 +2,8 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video bgsegm)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+# libjpeg's own API (same libjpeg-turbo): raw planes without the components the channel ignores
+pkg_check_modules(LIBJPEG REQUIRED IMPORTED_TARGET libjpeg)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(Threads REQUIRED)
 
@@ -20,7 +22,7 @@ add_library(poolcap_segment
 target_include_directories(poolcap_segment PUBLIC include PRIVATE src)
 target_link_libraries(poolcap_segment
   PUBLIC ${OpenCV_LIBS}
-  PRIVATE PkgConfig::TURBOJPEG PkgConfig::ZSTD Threads::Threads)
+  PRIVATE PkgConfig::TURBOJPEG PkgConfig::LIBJPEG PkgConfig::ZSTD Threads::Threads)
 
 add_executable(poolcap_segment_tests
   tests/test_maskcodec.cpp
@@ -44,4 +46,5 @@ if(TARGET poolcap_v4l2rec)
   add_executable(poolcap-segbench bench/segbench.cpp)
   target_link_libraries(poolcap-segbench PRIVATE poolcap_segment poolcap_v4l2rec PkgConfig::TURBOJPEG
     Threads::Threads)
+  target_include_directories(poolcap-segbench PRIVATE src)  # FrameDecoder for the needed-planes floor
 endif()

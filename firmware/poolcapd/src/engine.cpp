@@ -32,8 +32,10 @@ uint32_t fourcc_value(const std::string& s) {
 Engine::Engine(const Config& cfg, const segment::Config& seg_cfg, Recorder& recorder, std::function<void(Reply&&)> reply)
     : cfg_(cfg), seg_cfg_(seg_cfg), recorder_(recorder), reply_(std::move(reply)) {
   seg_ = std::make_unique<segment::Pipeline>(seg_cfg_);
-  // Results come back on one of the segmenter's workers, in submission order; hand them over.
-  seg_->set_callback([this](segment::Result&& r) { inbox_.push(EngineItem(std::move(r))); });
+  // Results come back on one of the segmenter's workers, in submission order; hand them over
+  // without waking the engine: it wakes for the next captured frame (or its 20 ms timeout)
+  // anyway, and a mask may wait that long (the store commits every 100 ms).
+  seg_->set_callback([this](segment::Result&& r) { inbox_.push(EngineItem(std::move(r)), false); });
 }
 
 Engine::~Engine() { stop(); }

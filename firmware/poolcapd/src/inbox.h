@@ -1,4 +1,7 @@
 // A multi-producer, single-consumer queue with a wake-up timeout. Producers never block.
+// push(v, false) queues without waking the consumer: for items that may wait for its next
+// wake-up or timeout (per-frame traffic on a consumer that polls anyway), which saves a futex
+// wake and a context switch per item.
 #pragma once
 
 #include <chrono>
@@ -12,12 +15,12 @@ namespace poolcap::daemon {
 template <class T>
 class Inbox {
  public:
-  void push(T v) {
+  void push(T v, bool wake = true) {
     {
       std::lock_guard<std::mutex> l(m_);
       q_.push_back(std::move(v));
     }
-    cv_.notify_one();
+    if (wake) cv_.notify_one();
   }
   // Waits at most timeout for an item.
   std::optional<T> pop(std::chrono::microseconds timeout) {

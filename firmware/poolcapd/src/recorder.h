@@ -30,7 +30,14 @@ class Recorder {
   ~Recorder();
   void start();
   void stop();  // closes an open session first
-  void push(StoreItem&& item) { inbox_.push(std::move(item)); }
+  // Per-frame items wait for the store thread's next 10 ms poll (one wake-up for a batch, not
+  // two per frame); everything else (open, close, events) wakes it at once.
+  void push(StoreItem&& item) {
+    const bool per_frame = item.kind == StoreItem::Kind::Frame ||
+                           item.kind == StoreItem::Kind::MaskUpdate ||
+                           item.kind == StoreItem::Kind::DeleteFrame;
+    inbox_.push(std::move(item), !per_frame);
+  }
   size_t backlog() const { return inbox_.size(); }
   RecorderStatus status() const;
   int64_t cpu_ns() const { return cpu_ns_; }

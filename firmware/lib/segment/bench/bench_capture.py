@@ -77,8 +77,11 @@ def thread_cpu_s(pid: int) -> dict[str, float]:
 
 
 def baseline(build: Path, stem: Path, naive_frames: int = 300) -> dict[str, str]:
+    # --surface-y only sets the rows of the pipeline's own decode (floor_needed_ms); the floor
+    # itself decodes every row of every plane.
     out = subprocess.run([str(build / "lib/segment/poolcap-segbench"), str(stem.with_suffix(".v4l2rec")),
-                          "--baseline-only", "--naive-frames", str(naive_frames)],
+                          "--baseline-only", "--naive-frames", str(naive_frames),
+                          "--surface-y", str(water_y(stem))],
                          check=True, capture_output=True, text=True).stdout
     return kv(out.strip().splitlines()[-1])
 
@@ -171,16 +174,22 @@ def main() -> int:
         floor = 0.5 * (float(base["floor_ms"]) + float(after["floor_ms"]))
         naive = float(base["naive_ms"])
         stages = " ".join(f"{k}={v}" for k, v in r["stages"].items())
-        # The replay device's pacer runs inside poolcapd's process (it is the camera): shown, and
-        # the ratio without it, but the headline keeps it in (conservative).
+        # The replay device's pacing thread runs inside poolcapd's process because it *is* the
+        # camera: it copies each payload into the buffer and raises POLLIN, the work a UVC
+        # driver does in the kernel (URB completion, its own workqueue), which no process pays
+        # for. So "ours" is the process minus that thread, measured per thread from /proc and
+        # printed beside the ratios, with the ratio that keeps it in.
         cam = r.get("camera_ms", 0.0)
+        ours = r["cpu_ms"] - cam
         print(f"stages-{name}: {stages} floor_ms={floor:.3f} (before {base['floor_ms']}, after "
-              f"{after['floor_ms']}) naive_ms={naive:.3f} floor_ratio_without_camera_standin="
-              f"{(r['cpu_ms'] - cam) / floor:.2f}")
+              f"{after['floor_ms']}, every plane and row) our_decode_alone_ms="
+              f"{0.5 * (float(base['floor_needed_ms']) + float(after['floor_needed_ms'])):.3f} "
+              f"naive_ms={naive:.3f} process_cpu_ms_per_frame={r['cpu_ms']:.3f} "
+              f"floor_ratio_with_camera_standin={r['cpu_ms'] / floor:.2f}")
         print(f"{name}: fps_in={r['fps_in']:.1f} fps_out={r['fps_out']:.1f} dropped={r['dropped']} "
-              f"cpu_ms_per_frame={r['cpu_ms']:.3f} floor_ratio={r['cpu_ms'] / floor:.2f} "
-              f"naive_ratio={naive / r['cpu_ms']:.2f} model={model} source={base['source']}@{fps} "
-              f"via={r['via']}", flush=True)
+              f"cpu_ms_per_frame={ours:.3f} floor_ratio={ours / floor:.2f} "
+              f"naive_ratio={naive / ours:.2f} camera_standin_ms={cam:.3f} model={model} "
+              f"source={base['source']}@{fps} via={r['via']}", flush=True)
     return 0
 
 

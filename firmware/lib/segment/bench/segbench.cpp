@@ -11,6 +11,9 @@
 #include <poolcap/segment.h>
 #include <poolcap/v4l2rec.h>
 
+#include "cleanup.h"
+#include "decode.h"
+
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -20,6 +23,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -79,6 +83,20 @@ double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc) {
   const double c1 = cpu_s();
   tjDestroy(tj);
   return 1e3 * (c1 - c0) / double(frames.size());
+}
+
+// The pipeline's own decode alone: the planes the channel needs (Y and Cb for blue) and, given
+// the water line, only the rows below it (FrameDecoder::decode_planes with the first row the
+// pipeline sets), back to back, without making the channel. Printed beside the floor: the
+// pipeline decodes this way, the floor above is the whole image.
+double floor_needed_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc,
+                       seg::Channel channel, int first_row) {
+  seg::FrameDecoder dec(channel, proc, true);
+  dec.set_first_row(first_row);
+  std::string err;
+  const double c0 = cpu_s();
+  for (const auto& f : frames) dec.decode_planes(f.payload->data(), f.payload->size(), w, h, err);
+  return 1e3 * (cpu_s() - c0) / double(frames.size());
 }
 
 // Naive: what a first OpenCV prototype does.
@@ -150,15 +168,27 @@ int main(int argc, char** argv) {
     cv::setNumThreads(1);  // the same for every pass; the pipeline does its own threading
     // The floor is the median of several passes over the frames: on a shared machine one pass
     // can land on a busy moment and flatter (or hurt) every ratio computed from it.
-    std::vector<double> floors;
-    for (int k = 0; k < std::max(1, floor_passes); ++k)
+    // The first row the pipeline decodes for this water line (Pipeline::Impl::set_water).
+    int first_row = 0;
+    if (surface_y >= 0) {
+      const int ph_eff = ph > 0 ? ph : int(pw * double(fmt.height) / fmt.width);
+      const int top = std::clamp(int(std::floor(surface_y * ph_eff / fmt.height)) - 2, 0, ph_eff - 16);
+      first_row = std::max(0, top - seg::Cleaner::margin(cfg));
+    }
+    std::vector<double> floors, needed;
+    for (int k = 0; k < std::max(1, floor_passes); ++k) {  // interleaved: the same moments
       floors.push_back(floor_ms(frames, int(fmt.width), int(fmt.height), {pw, ph}));
+      needed.push_back(floor_needed_ms(frames, int(fmt.width), int(fmt.height), {pw, ph}, cfg.channel, first_row));
+    }
     std::sort(floors.begin(), floors.end());
+    std::sort(needed.begin(), needed.end());
     const double floor = floors[floors.size() / 2];
     const double naive = naive_ms(frames, std::max<size_t>(naive_frames, 1));
     if (baseline_only) {
-      std::printf("baseline: floor_ms=%.3f floor_min_ms=%.3f floor_max_ms=%.3f naive_ms=%.3f frames=%zu source=%ux%u\n",
-                  floor, floors.front(), floors.back(), naive, frames.size(), fmt.width, fmt.height);
+      std::printf("baseline: floor_ms=%.3f floor_min_ms=%.3f floor_max_ms=%.3f floor_needed_ms=%.3f "
+                  "needed_from_row=%d naive_ms=%.3f frames=%zu source=%ux%u\n",
+                  floor, floors.front(), floors.back(), needed[needed.size() / 2], first_row, naive,
+                  frames.size(), fmt.width, fmt.height);
       return 0;
     }
 

@@ -19,12 +19,14 @@ double pixel_area(const std::vector<cv::Point>& c) {
 }
 
 // Mean of `image` over the component (its filled contour) minus the mean over the background
-// pixels of a ring around it (its bounding box grown by half its size, at least 3 px).
+// pixels of a ring around it (its bounding box grown by half its size, at least 3 px), within
+// the water: the ring stops at row `top` (the model's first row, just above the surface), so
+// the air above never counts as a bubble's surroundings (and is never decoded).
 double contrast_to_ring(const cv::Mat& image, const cv::Mat& fg,
-                        const std::vector<cv::Point>& contour, cv::Rect box) {
+                        const std::vector<cv::Point>& contour, cv::Rect box, int top) {
   int grow = std::max(3, std::max(box.width, box.height) / 2);
   cv::Rect outer(box.x - grow, box.y - grow, box.width + 2 * grow, box.height + 2 * grow);
-  outer &= cv::Rect(0, 0, image.cols, image.rows);
+  outer &= cv::Rect(0, top, image.cols, image.rows - top);
   cv::Mat inner(outer.size(), CV_8UC1, cv::Scalar(0));
   cv::drawContours(inner, std::vector<std::vector<cv::Point>>{contour}, 0, cv::Scalar(255),
                    cv::FILLED, cv::LINE_8, cv::noArray(), INT_MAX, -outer.tl());
@@ -33,6 +35,16 @@ double contrast_to_ring(const cv::Mat& image, const cv::Mat& fg,
   return cv::mean(image(outer), inner)[0] - cv::mean(image(outer), ring)[0];
 }
 }  // namespace
+
+// Erases the components marked for removal in one fill: outer contours of distinct components
+// never overlap, so filling them together is filling each in turn
+// (Cleanup.RemovingComponentsTogetherEqualsOneByOne), at one call's set-up cost instead of one
+// per speckle.
+void Cleaner::flush_removed(cv::Mat& fg_full) {
+  if (removed_.empty()) return;
+  cv::drawContours(fg_full, removed_, -1, cv::Scalar(0), cv::FILLED, cv::LINE_8);
+  removed_.clear();
+}
 
 Cleaner::Cleaner(const Config& cfg)
     : cfg_(cfg), open_k_(disc(cfg.open_radius)), close_k_(disc(cfg.close_radius)) {}
@@ -43,7 +55,7 @@ CleanupReport Cleaner::run(cv::Mat& fg_full, const cv::Mat& image, const cv::Mat
   // Work on the rows from `top` up, plus a margin of zero rows: opening reaches r_open rows up,
   // closing's dilation r_close more and its erosion looks r_close further; OpenCV ignores the
   // border in both, so with that margin the view gives exactly the full image's result.
-  const int margin = cfg_.open_radius + 2 * cfg_.close_radius + 1;
+  const int margin = Cleaner::margin(cfg_);
   const int y0 = std::clamp(top - margin, 0, fg_full.rows);
   cv::Mat fg = fg_full.rowRange(y0, fg_full.rows);
   // 1. Above the surface is background.
@@ -77,27 +89,34 @@ CleanupReport Cleaner::run(cv::Mat& fg_full, const cv::Mat& image, const cv::Mat
       areas_[size_t(i)] = pixel_area(contours_[size_t(i)]);
       if (areas_[size_t(i)] > areas_[size_t(largest)]) largest = i;
     }
+    removed_.clear();
     for (int i = 0; i < n; ++i) {
       const double area = areas_[size_t(i)];
       const auto& c = contours_[size_t(i)];
       bool remove = false;
+      const bool bubble_candidate = i != largest && cfg_.remove_bubbles && area <= bubble_max;
       if (area < min_area) {
         remove = true;
         ++rep.removed_small;
-      } else if (i != largest && cfg_.remove_bubbles && area <= bubble_max &&
-                 contrast_to_ring(image, fg_full, c, cv::boundingRect(c)) >= cfg_.bubble_contrast) {
+      } else if (bubble_candidate && (flush_removed(fg_full), true) &&  // the ring sees earlier
+                 contrast_to_ring(image, fg_full, c, cv::boundingRect(c), top) >=  // removals as
+                     cfg_.bubble_contrast) {                                  // background
         remove = true;
         ++rep.removed_bubbles;
       } else if (i != largest && cfg_.keep_largest_only) {
         remove = true;
         ++rep.removed_other;
       }
-      if (remove) cv::drawContours(fg_full, contours_, i, cv::Scalar(0), cv::FILLED, cv::LINE_8);
+      if (remove) removed_.push_back(std::move(contours_[size_t(i)]));
+      else rep.bbox |= cv::boundingRect(c);  // an outer contour passes through its extremes
     }
+    flush_removed(fg_full);
   }
+  // The box is the union of the kept components' boxes (exactly the mask's: what is inside a
+  // kept outer contour stays inside its box), with no scan of the mask.
   const int count = cv::countNonZero(fg);
   rep.fg_fraction = double(count) / double(fg_full.total());
-  rep.bbox = count ? cv::boundingRect(fg) + cv::Point(0, y0) : cv::Rect();
+  if (count == 0) rep.bbox = cv::Rect();
   return rep;
 }
 

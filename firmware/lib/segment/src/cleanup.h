@@ -28,11 +28,16 @@ class Cleaner {
   // never saw them): morphology and the component search skip them, with the same result.
   CleanupReport run(cv::Mat& fg, const cv::Mat& image, const cv::Mat& water,
                     const cv::Mat& background, int top = 0);
+  // How many rows above `top` run() reads (of fg, and of image for the pixel bubble rule); the
+  // bubble rings stop at `top`. Rows of `image` above top - margin() may be left undecoded.
+  static int margin(const Config& cfg) { return cfg.open_radius + 2 * cfg.close_radius + 1; }
 
  private:
+  void flush_removed(cv::Mat& fg_full);
+
   Config cfg_;
   cv::Mat open_k_, close_k_;
-  std::vector<std::vector<cv::Point>> contours_;
+  std::vector<std::vector<cv::Point>> contours_, removed_;
   std::vector<double> areas_;
 };
 

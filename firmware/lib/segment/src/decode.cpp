@@ -2,22 +2,79 @@
 
 #include <turbojpeg.h>
 
+#include <cstdio>  // jpeglib.h needs FILE and size_t declared first
+#include <jpeglib.h>
+// For the IDCT method table (struct jpeg_inverse_dct): the same override turbojpeg.c makes for
+// tjDecompressToYUVPlanes. Debian's libjpeg62-turbo-dev installs this header.
+#include <jpegint.h>
+
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <array>
+#include <csetjmp>
 
 namespace poolcap::segment {
 
-FrameDecoder::FrameDecoder(Channel channel, cv::Size proc_size, bool accept_jpeg_warnings)
-    : channel_(channel), proc_(proc_size), accept_warnings_(accept_jpeg_warnings) {
-  tj_ = tjInitDecompress();
-  if (!tj_) throw std::runtime_error(std::string("tjInitDecompress: ") + tjGetErrorStr2(nullptr));
-}
+// libjpeg's decompressor with errors turned into a longjmp back to guarded() and warnings (a
+// damaged entropy segment: libjpeg fills in and goes on) remembered.
+struct FrameDecoder::Jpeg {
+  struct Err {
+    jpeg_error_mgr mgr;  // first: libjpeg's pointer to it is a pointer to this
+    std::jmp_buf jmp;
+    Jpeg* self;
+  };
+  jpeg_decompress_struct d{};
+  Err err{};
+  std::string error, warning;
 
-FrameDecoder::~FrameDecoder() {
-  if (tj_) tjDestroy(tj_);
-}
+  Jpeg() {
+    d.err = jpeg_std_error(&err.mgr);
+    err.self = this;
+    err.mgr.error_exit = [](j_common_ptr c) {
+      Err* e = reinterpret_cast<Err*>(c->err);
+      e->self->error = message(c);
+      std::longjmp(e->jmp, 1);
+    };
+    err.mgr.emit_message = [](j_common_ptr c, int level) {
+      Err* e = reinterpret_cast<Err*>(c->err);
+      if (level >= 0) return;  // trace messages
+      ++c->err->num_warnings;
+      if (e->self->warning.empty()) e->self->warning = message(c);
+    };
+    jpeg_create_decompress(&d);  // errors only on a library version mismatch
+  }
+  ~Jpeg() { jpeg_destroy_decompress(&d); }
+
+  static std::string message(j_common_ptr c) {
+    char buf[JMSG_LENGTH_MAX];
+    (*c->err->format_message)(c, buf);
+    return buf;
+  }
+  void reset_messages() {
+    error.clear();
+    warning.clear();
+    err.mgr.num_warnings = 0;
+  }
+  // Runs libjpeg calls; false (message in `error`, the decompressor reset) if libjpeg gave up.
+  // `f` must hold no objects with destructors: the longjmp skips them.
+  template <class F>
+  bool guarded(F&& f) {
+    if (setjmp(err.jmp)) {
+      jpeg_abort_decompress(&d);
+      return false;
+    }
+    f();
+    return true;
+  }
+};
+
+FrameDecoder::FrameDecoder(Channel channel, cv::Size proc_size, bool accept_jpeg_warnings)
+    : channel_(channel), proc_(proc_size), accept_warnings_(accept_jpeg_warnings),
+      jpeg_(std::make_unique<Jpeg>()) {}
+
+FrameDecoder::~FrameDecoder() = default;
 
 cv::Size FrameDecoder::scaled_size(int width, int height, cv::Size proc) {
   int n = 0;
@@ -51,7 +108,8 @@ namespace {
 // 4:2:0: the UVC cameras' layouts) or full width (4:4:4): 1.772 d is
 // round(mul_hi(8 d, 29032) / 2), 29032 / 2^14 = 1.77197, within 0.5 grey level of the exact
 // product for every d. Other layouts: a resize and OpenCV's weighted sum.
-void blue_from_planes(const cv::Mat& y, const cv::Mat& cb, cv::Mat& cb_up, cv::Mat& out) {
+void blue_from_planes(const cv::Mat& y, const cv::Mat& cb, cv::Mat& cb_up, cv::Mat& out,
+                      int first_row = 0) {
   const int w = y.cols, h = y.rows;
   const bool half_w = cb.cols == (w + 1) / 2, full_w = cb.cols == w;
   const int vsub = cb.rows == h ? 1 : cb.rows == (h + 1) / 2 ? 2 : 0;
@@ -65,8 +123,10 @@ void blue_from_planes(const cv::Mat& y, const cv::Mat& cb, cv::Mat& cb_up, cv::M
     return;
   }
   out.create(y.size(), CV_8UC1);
+  first_row = std::clamp(first_row, 0, h);
+  out.rowRange(0, first_row).setTo(0);  // not decoded (FrameDecoder::set_first_row)
   auto delta = [](int c) { return ((((c - 128) * 8 * 29032) >> 16) + 1) >> 1; };  // scalar twin
-  for (int r = 0; r < h; ++r) {
+  for (int r = first_row; r < h; ++r) {
     const uint8_t* py = y.ptr<uint8_t>(r);
     const uint8_t* pc = cb.ptr<uint8_t>(r / vsub);
     uint8_t* po = out.ptr<uint8_t>(r);
@@ -113,56 +173,155 @@ bool FrameDecoder::decode(const uint8_t* data, size_t size, uint32_t fourcc, int
   return false;
 }
 
-bool FrameDecoder::decode_jpeg(const uint8_t* data, size_t size, int width, int height,
-                               cv::Mat& out, std::string& error) {
-  int w = 0, h = 0, subsamp = 0, colorspace = 0;
-  auto* buf = const_cast<unsigned char*>(data);  // turbojpeg 2.1 takes non-const; it never writes
-  if (tjDecompressHeader3(tj_, buf, (unsigned long)size, &w, &h, &subsamp, &colorspace) != 0) {
-    error = std::string("JPEG header: ") + tjGetErrorStr2(tj_);
+bool FrameDecoder::decode_planes(const uint8_t* data, size_t size, int width, int height,
+                                 std::string& error) {
+  Jpeg& J = *jpeg_;
+  J.reset_messages();
+  skipped_rows_ = 0;
+  const cv::Size scaled = scaled_size(width, height, proc_);
+  int dct = 0;  // the IDCT's output size per 8x8 block: 8 * num / denom
+  bool needed[3] = {true, channel_ != Channel::Luma, false};  // Y, Cb, Cr (never)
+  const bool started = J.guarded([&] {
+    jpeg_mem_src(&J.d, data, (unsigned long)size);
+    jpeg_read_header(&J.d, TRUE);
+  });
+  if (!started) {
+    error = "JPEG header: " + J.error;
     return false;
   }
-  if (w != width || h != height) {
+  jpeg_decompress_struct& d = J.d;
+  if (int(d.image_width) != width || int(d.image_height) != height) {
     // The negotiated size is what the rest of the session assumes; a different JPEG is damage.
-    error = "JPEG is " + std::to_string(w) + "x" + std::to_string(h) + ", stream is " +
-            std::to_string(width) + "x" + std::to_string(height);
+    error = "JPEG is " + std::to_string(d.image_width) + "x" + std::to_string(d.image_height) +
+            ", stream is " + std::to_string(width) + "x" + std::to_string(height);
+    jpeg_abort_decompress(&d);
     return false;
   }
-  if (colorspace == TJCS_CMYK || colorspace == TJCS_YCCK || subsamp < 0) {
-    error = "JPEG colour space not supported (CMYK/YCCK or unknown subsampling)";
+  const bool gray = d.num_components == 1 && d.jpeg_color_space == JCS_GRAYSCALE;
+  if (!gray && !(d.num_components == 3 && d.jpeg_color_space == JCS_YCbCr)) {
+    error = "JPEG colour space not supported (only YCbCr and greyscale: not RGB, CMYK or YCCK)";
+    jpeg_abort_decompress(&d);
     return false;
   }
-  cv::Size scaled = scaled_size(w, h, proc_);
-  const bool gray = subsamp == TJSAMP_GRAY;
-  const int nplanes = gray ? 1 : 3;
-  cv::Mat* planes_m[3] = {&y_, &cb_, &cr_};
-  unsigned char* planes[3] = {nullptr, nullptr, nullptr};
-  int strides[3] = {0, 0, 0};
-  for (int i = 0; i < nplanes; ++i) {
-    int pw = tjPlaneWidth(i, scaled.width, subsamp);
-    int ph = tjPlaneHeight(i, scaled.height, subsamp);
-    planes_m[i]->create(ph, pw, CV_8UC1);
-    planes[i] = planes_m[i]->data;
-    strides[i] = int(planes_m[i]->step[0]);
-  }
-  // The fast integer IDCT only applies at full size; scaled decodes use libjpeg's reduced IDCTs
-  // (and with FASTDCT set, libjpeg-turbo 2.1 mis-scales 4:2:0 chroma: measured 4.6 levels off).
-  const int flags = scaled == cv::Size(w, h) ? TJFLAG_FASTDCT : 0;
-  int rc = tjDecompressToYUVPlanes(tj_, buf, (unsigned long)size, planes, scaled.width, strides,
-                                   scaled.height, flags);
-  if (rc != 0) {
-    bool warning = tjGetErrorCode(tj_) == TJERR_WARNING;
-    if (!(warning && accept_warnings_)) {
-      error = std::string(warning ? "JPEG damaged: " : "JPEG decode: ") + tjGetErrorStr2(tj_);
+  // Chroma planes must be at most as large as luma, in whole ratios (4:4:4, 4:2:2, 4:2:0, 4:4:0,
+  // 4:1:1): what the raw-plane path and the blue channel assume.
+  for (int i = 1; i < d.num_components; ++i) {
+    const auto& c = d.comp_info[i];
+    const auto& y = d.comp_info[0];
+    if (c.h_samp_factor != 1 || c.v_samp_factor != 1 || y.h_samp_factor > 4 ||
+        y.v_samp_factor > 2) {
+      error = "JPEG chroma subsampling not supported";
+      jpeg_abort_decompress(&d);
       return false;
     }
   }
+  // What tjDecompressToYUVPlanes does (libjpeg-turbo's turbojpeg.c), without the Cr plane:
+  // raw planes at the DCT scale, every component with the same scaled IDCT (left alone,
+  // libjpeg would pick a larger IDCT for subsampled chroma). Components not needed are still
+  // entropy-decoded (the bit stream interleaves them) but never dequantised or transformed.
+  // The fast integer IDCT only applies at full size; scaled decodes use libjpeg's reduced IDCTs
+  // (and with the fast IDCT, libjpeg-turbo 2.1 mis-scales 4:2:0 chroma: measured 4.6 levels off).
+  const bool full = scaled == cv::Size(width, height);
+  for (int m = 1; m <= 16 && dct == 0; ++m)  // the n/8 whose output is `scaled` (scaled_size())
+    if ((width * m + 7) / 8 == scaled.width && (height * m + 7) / 8 == scaled.height) dct = m;
+  if (dct == 0) {
+    error = "JPEG decode: no DCT scale gives " + std::to_string(scaled.width) + "x" +
+            std::to_string(scaled.height);
+    jpeg_abort_decompress(&d);
+    return false;
+  }
+  d.scale_num = unsigned(dct);
+  d.scale_denom = 8;
+  d.raw_data_out = TRUE;
+  d.do_fancy_upsampling = FALSE;
+  d.dct_method = full ? JDCT_IFAST : JDCT_ISLOW;
+  for (int i = 0; i < d.num_components; ++i) d.comp_info[i].component_needed = needed[i];
+  if (!J.guarded([&] {
+        jpeg_start_decompress(&d);
+        for (int i = 0; i < d.num_components; ++i) {
+          jpeg_component_info& c = d.comp_info[i];
+          c.DCT_scaled_size = dct;
+          c.MCU_sample_width = c.MCU_width * dct;
+          d.idct->inverse_DCT[i] = d.idct->inverse_DCT[0];
+        }
+      })) {
+    error = "JPEG decode: " + J.error;
+    return false;
+  }
+  if (d.min_DCT_scaled_size != dct || int(d.output_width) != scaled.width ||
+      int(d.output_height) != scaled.height) {
+    error = "JPEG decode: libjpeg chose an unexpected scale";
+    jpeg_abort_decompress(&d);
+    return false;
+  }
+  // Plane buffers padded to whole blocks and whole calls (the last iMCU row is written whole);
+  // y_ and cb_ are views of the image part.
+  const int rows_per_call = d.max_v_samp_factor * dct;
+  const int calls = (int(d.output_height) + rows_per_call - 1) / rows_per_call;
+  cv::Mat* bufs[2] = {&y_buf_, &cb_buf_};
+  cv::Mat* views[2] = {&y_, &cb_};
+  for (int i = 0; i < std::min(2, d.num_components); ++i) {
+    const jpeg_component_info& c = d.comp_info[i];
+    if (!needed[i]) continue;
+    const int rows = calls * c.v_samp_factor * dct, cols = int(c.width_in_blocks) * dct;
+    if (bufs[i]->rows < rows || bufs[i]->cols < cols) bufs[i]->create(rows, cols, CV_8UC1);
+    // (c.downsampled_* were computed for libjpeg's own IDCT choice, before the override)
+    const int w = (int(d.output_width) * c.h_samp_factor + d.max_h_samp_factor - 1) / d.max_h_samp_factor;
+    const int h = (int(d.output_height) * c.v_samp_factor + d.max_v_samp_factor - 1) / d.max_v_samp_factor;
+    *views[i] = (*bufs[i])(cv::Rect(0, 0, w, h));
+  }
+  // Whole iMCU rows above first_row_ (with a margin for the resize to the processing size) are
+  // entropy-decoded but not transformed (component_needed is read per block, so it can change
+  // between calls); their plane rows are cleared. The caller needs none of them (set_first_row).
+  const int first_scaled = first_row_ <= 0 ? 0
+      : std::max(0, int(int64_t(first_row_) * d.output_height / proc_.height) - 2);
+  const int skip_calls = std::min(calls, first_scaled / rows_per_call);
+  skipped_rows_ = skip_calls * rows_per_call;
+  for (int i = 0; i < std::min(2, d.num_components); ++i)
+    if (needed[i] && skip_calls > 0)
+      bufs[i]->rowRange(0, skip_calls * d.comp_info[i].v_samp_factor * dct).setTo(0);
+  const bool ok = J.guarded([&] {
+    JSAMPROW rows[2][32];  // at most v_samp (2) x 16 rows per call
+    JSAMPARRAY planes[3] = {rows[0], rows[1], nullptr};  // Cr: never written (not needed)
+    for (int call = 0; call < calls; ++call) {
+      if (call == 0 || call == skip_calls)
+        for (int i = 0; i < d.num_components; ++i)
+          d.comp_info[i].component_needed = needed[i] && call >= skip_calls;
+      for (int i = 0; i < std::min(2, d.num_components); ++i) {
+        if (!needed[i]) {
+          planes[i] = nullptr;
+          continue;
+        }
+        const int n = d.comp_info[i].v_samp_factor * dct;
+        for (int r = 0; r < n; ++r) rows[i][r] = bufs[i]->ptr<uint8_t>(call * n + r);
+      }
+      jpeg_read_raw_data(&d, planes, JDIMENSION(rows_per_call));
+    }
+    jpeg_finish_decompress(&d);
+  });
+  if (!ok) {
+    error = "JPEG decode: " + J.error;
+    return false;
+  }
+  if (!J.warning.empty() && !accept_warnings_) {
+    error = "JPEG damaged: " + J.warning;
+    return false;
+  }
+  gray_ = d.num_components == 1;
+  return true;
+}
+
+bool FrameDecoder::decode_jpeg(const uint8_t* data, size_t size, int width, int height,
+                               cv::Mat& out, std::string& error) {
+  if (!decode_planes(data, size, width, height, error)) return false;
+  const bool gray = gray_;
   const cv::Mat* src = &y_;
   if (!gray && channel_ == Channel::Blue) {
     if (y_.size() == proc_) {  // the common case: straight into the result
-      blue_from_planes(y_, cb_, up_, out);
+      blue_from_planes(y_, cb_, up_, out, skipped_rows_);
       return true;
     }
-    blue_from_planes(y_, cb_, up_, chan_);
+    blue_from_planes(y_, cb_, up_, chan_, skipped_rows_);
     src = &chan_;
   } else if (!gray && channel_ == Channel::Cb) {
     src = &cb_;  // fit() brings the subsampled plane up (or down) to the processing size

@@ -51,6 +51,9 @@ struct Decoded {
   bool recording = false;
   cv::Mat image;  // processing size, empty on error
   std::string error;
+  int first_row = 0;  // rows above it were not decoded (above the water surface)
+  Payload payload;    // kept when first_row > 0, for the rare re-decode in model_step
+  uint32_t fourcc = 0;
 };
 
 // What the worker that ran the model hands on for clean-up and encoding.
@@ -88,6 +91,9 @@ struct Pipeline::Impl {
   StageStats st;
   std::vector<cv::Point2f> surface_proc;
   std::atomic<bool> reset{false};
+  // First row of the channel anything downstream reads (the model's top minus the clean-up's
+  // margin): the decoders skip the inverse DCT above it. 0 until the water line is known.
+  std::atomic<int> decode_from{0};
 
   std::vector<std::thread> workers;
   bool model_busy = false;  // a worker is running the model (guarded by m)
@@ -217,7 +223,8 @@ void Pipeline::Impl::worker_loop() {
     }
     const uint64_t t0 = thread_cpu_ns();
     Decoded d{job.sequence, job.timestamp_ns, job.width, job.height, job.index, job.recording,
-              {}, {}};
+              {}, {}, decode_from.load(std::memory_order_relaxed)};
+    dec->set_first_row(d.first_row);
     try {
       if (!dec->decode(job.payload->data(), job.payload->size(), job.fourcc, job.width,
                        job.height, d.image, d.error))
@@ -225,6 +232,10 @@ void Pipeline::Impl::worker_loop() {
     } catch (const std::exception& e) {  // OpenCV or allocation failure: this frame only
       d.image.release();
       d.error = std::string("decode: ") + e.what();
+    }
+    if (d.first_row > 0 && !d.image.empty()) {
+      d.payload = job.payload;
+      d.fourcc = job.fourcc;
     }
     job.payload.reset();  // hand the camera buffer back as early as possible
     const uint64_t cpu = thread_cpu_ns() - t0;
@@ -308,6 +319,9 @@ void Pipeline::Impl::set_water(const std::vector<cv::Point2f>& line) {
     frames_seen = 0;
     background.release();
   }
+  // Rows the model, the clean-up and the pixel bubble rule never read need no decoding. (Frames
+  // already decoded with an older value are handled in model_step.)
+  decode_from.store(std::max(0, model_top - Cleaner::margin(cfg)), std::memory_order_relaxed);
   std::lock_guard<std::mutex> lk(m);
   surface_proc = line;
 }
@@ -345,6 +359,14 @@ PostJob Pipeline::Impl::model_step(Decoded&& d) {
     background.release();
   }
   update_water(d);
+  if (d.first_row > std::max(0, model_top - Cleaner::margin(cfg)) && d.payload) {
+    // Decoded for a lower water line than the one now set (it moved up while the frame was in
+    // flight; in practice the line is set once, and frames before that are decoded whole).
+    FrameDecoder whole(cfg.channel, proc, true);
+    std::string err;
+    whole.decode(d.payload->data(), d.payload->size(), d.fourcc, d.width, d.height, d.image, err);
+  }
+  d.payload.reset();
   // A model that has not learnt the pool yet learns at the idle rate even while recording
   // (recording may start right after the camera opened); then recording slows it down.
   const bool rec = d.recording && frames_seen >= uint64_t(cfg.warmup_frames);

@@ -150,7 +150,7 @@ TEST(Cleanup, SkippingTheRowsAboveTheModelGivesTheSameResult) {
       cv::Mat noise(kProc, CV_8UC1);
       rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
       s.fg.setTo(255, noise > 235);  // speckle everywhere
-      s.blob({100, top + 4}, 6, 230);  // a bubble just under the line: its ring reaches above
+      s.blob({100, top + 4}, 6, 230);  // a bubble just under the line (the air above is water-grey)
       s.blob({500, top + 2}, 3, 40);
       s.fg.rowRange(0, top).setTo(0);
       cv::Mat a = s.fg.clone(), b = s.fg.clone();
@@ -163,4 +163,58 @@ TEST(Cleanup, SkippingTheRowsAboveTheModelGivesTheSameResult) {
       EXPECT_EQ(ra.removed_small, rb.removed_small);
     }
   }
+}
+
+// Cleaner erases the removed components in one fill: on random speckle, filling a set of outer
+// contours together gives exactly what filling them one by one gives.
+TEST(Cleanup, RemovingComponentsTogetherEqualsOneByOne) {
+  cv::RNG rng(11);
+  for (int trial = 0; trial < 8; ++trial) {
+    cv::Mat mask(180, 320, CV_8UC1);
+    rng.fill(mask, cv::RNG::UNIFORM, 0, 1000);
+    mask = mask < 20 + 10 * trial;  // 2 % .. 9 % speckle, many touching blobs
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, cv::Mat::ones(2, 2, CV_8UC1));
+    std::vector<std::vector<cv::Point>> contours, chosen;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    cv::Mat one_by_one = mask.clone(), together = mask.clone();
+    for (size_t i = 0; i < contours.size(); ++i)
+      if (rng.uniform(0, 3) == 0) {
+        cv::drawContours(one_by_one, contours, int(i), cv::Scalar(0), cv::FILLED, cv::LINE_8);
+        chosen.push_back(contours[i]);
+      }
+    ASSERT_FALSE(chosen.empty());
+    cv::drawContours(together, chosen, -1, cv::Scalar(0), cv::FILLED, cv::LINE_8);
+    ASSERT_EQ(cv::countNonZero(one_by_one != together), 0) << "trial " << trial;
+  }
+}
+
+// The box Cleaner reports (the union of the kept components' boxes) is the final mask's.
+TEST(Cleanup, ReportedBoxIsTheMasksBox) {
+  cv::RNG rng(5);
+  for (int trial = 0; trial < 10; ++trial) {
+    Scene s = body();
+    cv::Mat speckle(kProc, CV_8UC1);
+    rng.fill(speckle, cv::RNG::UNIFORM, 0, 1000);
+    s.fg.setTo(255, speckle < 5 + 5 * trial);
+    for (int b = 0; b < 6; ++b)
+      s.blob({rng.uniform(20, 620), rng.uniform(20, 340)}, rng.uniform(2, 12), rng.uniform(0, 2) ? 230 : 30);
+    auto rep = Cleaner(Config{}).run(s.fg, s.image, {}, {});
+    EXPECT_EQ(rep.bbox, cv::boundingRect(s.fg)) << "trial " << trial;
+  }
+}
+
+// The bubble ring is water only: it stops at the model's first row, so bright air just above
+// the surface does not hide a bubble just below it (and the air need not be decoded).
+TEST(Cleanup, BubbleRingStopsAtTheSurface) {
+  const int top = 120;
+  Scene s = body();
+  s.image.rowRange(0, top).setTo(255);  // bright air / surface glare above the line
+  s.blob({100, top + 7}, 6, 140);       // a faint bubble just under the line (water is 120)
+  cv::Mat with_top = s.fg.clone(), whole = s.fg.clone();
+  auto r = Cleaner(Config{}).run(with_top, s.image, {}, {}, top);
+  EXPECT_EQ(r.removed_bubbles, 1);
+  EXPECT_FALSE(set_at(with_top, {100, top + 7}));
+  // (counting the air as its surroundings, as a ring from row 0 does, the bubble looks dark)
+  auto r0 = Cleaner(Config{}).run(whole, s.image, {}, {}, 0);
+  EXPECT_EQ(r0.removed_bubbles, 0);
 }

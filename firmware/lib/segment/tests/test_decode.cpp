@@ -186,3 +186,37 @@ TEST(Decode, BlueIsTheJfifFormulaOnTheDecodedPlanes) {
     EXPECT_LT(cv::countNonZero(diff), int(want.total() / 100));
   }
 }
+
+// Rows above the water are not decoded: from the first row needed on, the channel equals the
+// whole decode exactly; above, it is 0. For 720p (DCT scale 1/2, no resize) and 1080p (3/8, then
+// bilinear: the margin keeps the resized rows exact), every channel and chroma layout.
+TEST(Decode, RowsAboveTheFirstNeededAreSkippedAndTheRestIsExact) {
+  for (cv::Size src : {cv::Size(1280, 720), cv::Size(1920, 1080)}) {
+    cv::Mat bgr = test_scene(src.width, src.height);
+    for (int subsamp : {TJSAMP_422, TJSAMP_420}) {
+      auto j = jpeg(bgr, subsamp);
+      for (Channel ch : {Channel::Blue, Channel::Luma, Channel::Cb}) {
+        SCOPED_TRACE(testing::Message() << src << " subsamp " << subsamp << " channel " << int(ch));
+        FrameDecoder whole(ch, kProc, false), part(ch, kProc, false);
+        cv::Mat want, got;
+        std::string err;
+        ASSERT_TRUE(whole.decode(j.data(), j.size(), kFourccMJPG, src.width, src.height, want, err)) << err;
+        for (int first : {0, 1, 37, 93, 200, 359}) {
+          part.set_first_row(first);
+          ASSERT_TRUE(part.decode(j.data(), j.size(), kFourccMJPG, src.width, src.height, got, err)) << err;
+          ASSERT_EQ(got.size(), kProc);
+          EXPECT_EQ(cv::countNonZero(got.rowRange(first, kProc.height) != want.rowRange(first, kProc.height)), 0)
+              << "first row " << first;
+        }
+        // 0 above, where whole blocks were skipped (at least the first rows for a line at 200)
+        part.set_first_row(200);
+        ASSERT_TRUE(part.decode(j.data(), j.size(), kFourccMJPG, src.width, src.height, got, err)) << err;
+        EXPECT_EQ(cv::countNonZero(got.rowRange(0, 150)), 0);
+        // and back to whole frames
+        part.set_first_row(0);
+        ASSERT_TRUE(part.decode(j.data(), j.size(), kFourccMJPG, src.width, src.height, got, err)) << err;
+        EXPECT_EQ(cv::countNonZero(got != want), 0);
+      }
+    }
+  }
+}
