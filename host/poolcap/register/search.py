@@ -75,6 +75,36 @@ def _count(cost, mark, tag, pts, off, members, th, J):
 
 
 @njit(cache=True, nogil=True)
+def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv):
+    """:func:`_count` for one segment at angle ``th_m`` with its joint at (ju, jv), also skipping
+    pixels marked ``skip`` (a segment counted before it in the same pose, kept across poses)."""
+    h, w = cost.shape
+    total = 0.0
+    r = np.deg2rad(th_m)
+    c = np.cos(r)
+    s = np.sin(r)
+    ju += 0.5
+    jv += 0.5
+    for n in range(off[m], off[m + 1]):
+        qu = pts[n, 0]
+        qv = pts[n, 1]
+        fu = ju + qu * c + qv * s
+        fv = jv - qu * s + qv * c
+        if fu < 0.0 or fv < 0.0:
+            continue
+        u = int(fu)
+        v = int(fv)
+        if u >= w or v >= h:
+            continue
+        k = mark[v, u]
+        if k >= tag or k == skip:
+            continue
+        mark[v, u] = tag
+        total += cost[v, u]
+    return total
+
+
+@njit(cache=True, nogil=True)
 def render(cover, mark, pts, off, members, th, J, delta):
     h, w = cover.shape
     for k in range(members.shape[0]):
@@ -435,23 +465,32 @@ def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, pare
     rel0 = th[child] - th[seg]
     for ia in range(na):
         da = -a_half + ia * a_step
+        # the limb's first segment depends on its angle only: counted once per angle, its pixels
+        # marked with their own tag that every elbow/knee angle's count then skips (the same
+        # union count as counting both together, exactly)
+        for j in range(n):
+            cand[j] = th[j]
+        for j in range(members.shape[0]):
+            cand[members[j]] += da
+        for j in range(n):
+            Jw[j, 0] = J[j, 0]
+            Jw[j, 1] = J[j, 1]
+        _place(Jw, cand, members, parent, joint_off)
+        tagbox[0] += 1
+        tag_a = tagbox[0]
+        e_a = _count_one(cost, mark, tag_a, -1, pts_c, off_c, seg, cand[seg], Jw[seg, 0], Jw[seg, 1])
+        cu = Jw[child, 0]
+        cv = Jw[child, 1]
+        base_child = cand[child]
         for ir in range(nr):
             r = r_lo + ir * r_step
-            for j in range(n):
-                cand[j] = th[j]
-            for j in range(members.shape[0]):
-                cand[members[j]] += da
-            dr = r - (cand[child] - cand[seg])
+            dr = r - (base_child - cand[seg])
             for j in range(child_members.shape[0]):
-                cand[child_members[j]] += dr
+                cand[child_members[j]] = th[child_members[j]] + da + dr
             pe = prior(cand, th, 0.0, limited, parent, rel_min, rel_max, -1, -1, 0.0, 0.0)
             pe += tie_lam * (da * da + (r - rel0) * (r - rel0))
             tagbox[0] += 1
-            for j in range(n):
-                Jw[j, 0] = J[j, 0]
-                Jw[j, 1] = J[j, 1]
-            _place(Jw, cand, members, parent, joint_off)
-            e = 4.0 * _count(cost, mark, tagbox[0], pts_c, off_c, counted, cand, Jw) + pe
+            e = 4.0 * (e_a + _count_one(cost, mark, tagbox[0], tag_a, pts_c, off_c, child, cand[child], cu, cv)) + pe
             if e >= out_e[K - 1]:
                 continue
             # a near neighbour of a kept candidate replaces it (if better): distinct candidates only
