@@ -386,9 +386,14 @@ class Tracker:
         uw = st[:, 1] / np.maximum(st[:, 0], 1)
         fitq = st[:, 2] / np.maximum(st[:, 1], 1)
         expo = st[:, 3] / np.maximum(st[:, 1], 1)
-        lost = sil & valid & (self._last_bits == 0)
+        # within the box the body can reach this frame (see fit): silhouette beyond it (a bubble
+        # cloud, another swimmer) no segment could explain, and scanning whole frames for it was a
+        # tenth of the tracker's time
+        b = self._box
+        seen = sil[b] & valid[b]
+        lost = seen & (self._last_bits[b] == 0)
         unexplained = np.count_nonzero(lost)
-        if unexplained < p.unexplained_share * max(np.count_nonzero(sil & valid), 1):
+        if unexplained < p.unexplained_share * max(np.count_nonzero(seen), 1):
             return theta, st, 0
         ready = self._frames >= self._retry_at
         # above water or hidden alone is no reason (nothing better can be found there, and the far
@@ -442,20 +447,21 @@ class Tracker:
         return np.count_nonzero(mine & ((bits & self._sub_bits[partner]) != 0)) / n
 
     def _limbs_near_blobs(self, lost, root_uv, theta) -> set[int]:
-        """Limbs (their first segment) within whose reach an unexplained blob of silhouette lies."""
+        """Limbs (their first segment) within whose reach an unexplained blob of silhouette lies
+        (``lost``: the unexplained pixels of the frame's box, ``self._box``)."""
         import cv2
 
         rig, p = self.rig, self.p
         # a lost limb leaves a blob as thick as a limb; the thin slivers along the body's outline
         # (its shape never matches the silhouette to the pixel) are no reason to search
-        x0, y0, w0, h0 = cv2.boundingRect(lost.view(np.uint8))  # the work is in the body's box only
+        x0, y0, w0, h0 = cv2.boundingRect(lost.view(np.uint8))  # the work is where the lost pixels are
         if w0 == 0:
             return set()
         roi = np.ascontiguousarray(lost[y0:y0 + h0, x0:x0 + w0]).view(np.uint8)
         thick = cv2.morphologyEx(roi, cv2.MORPH_OPEN, self._blob_kernel)
         n, _, stats, _ = cv2.connectedComponentsWithStats(thick, connectivity=8, ltype=cv2.CV_32S)
-        stats[:, 0] += x0
-        stats[:, 1] += y0
+        stats[:, 0] += x0 + (self._box[1].start or 0)  # ``lost`` is the box's (see _recover)
+        stats[:, 1] += y0 + (self._box[0].start or 0)
         min_px = p.recover_blob_share * rig.off[-1]
         blobs = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
         if not blobs:
