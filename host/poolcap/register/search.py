@@ -105,6 +105,18 @@ def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv):
 
 
 @njit(cache=True, nogil=True)
+def clear_cover(cover, mark, v0, v1, u0, u1):
+    """Empty the cover over rows v0:v1, columns u0:u1. Only covered pixels hold a mark that
+    matters (BIG); the searches' tags only grow, so an older tag left in ``mark`` reads as not yet
+    counted and need not be cleared (reading the int16 cover beats writing both arrays)."""
+    for v in range(v0, v1):
+        for u in range(u0, u1):
+            if cover[v, u] != 0:
+                cover[v, u] = 0
+                mark[v, u] = 0
+
+
+@njit(cache=True, nogil=True)
 def render(cover, mark, pts, off, members, th, J, delta):
     h, w = cover.shape
     for k in range(members.shape[0]):

@@ -225,11 +225,11 @@ class Tracker:
 
     def _clear_cover(self):
         # only the box the body can reach this frame (see fit): clearing whole frames was a tenth
-        # of the tracker's time
-        b = self._box
-        self.cover[b] = 0
-        self.mark[b] = 0
-        self.tag[0] = 0
+        # of the tracker's time; the tag is not reset (see search.clear_cover)
+        self._clear(self._box)
+
+    def _clear(self, b) -> None:
+        S.clear_cover(self.cover, self.mark, b[0].start or 0, b[0].stop, b[1].start or 0, b[1].stop)
 
     def _set_box(self, root_uv) -> None:
         """The region every pose of this frame can touch: the root within the searches' reach of
@@ -242,10 +242,8 @@ class Tracker:
         else:
             new = (slice(int(np.clip(v - r, 0, h)), int(np.clip(v + r + 1, 0, h))),
                    slice(int(np.clip(u - r, 0, w)), int(np.clip(u + r + 1, 0, w))))
-        old = self._box
         # what the last frame left outside the new box goes too
-        self.cover[old] = 0
-        self.mark[old] = 0
+        self._clear(self._box)
         self._box = new
 
     def _sweep(self, cost, root_uv, theta, pred, rng, fine_only):
