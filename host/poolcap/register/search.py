@@ -47,30 +47,10 @@ def _place(J, th, members, parent, joint_off):
 
 @njit(cache=True, nogil=True)
 def _count(cost, mark, tag, pts, off, members, th, J):
-    h, w = cost.shape
     total = 0.0
     for k in range(members.shape[0]):
         m = members[k]
-        r = np.deg2rad(th[m])
-        c = np.cos(r)
-        s = np.sin(r)
-        ju = J[m, 0] + 0.5
-        jv = J[m, 1] + 0.5
-        for n in range(off[m], off[m + 1]):
-            qu = pts[n, 0]
-            qv = pts[n, 1]
-            fu = ju + qu * c + qv * s
-            fv = jv - qu * s + qv * c
-            if fu < 0.0 or fv < 0.0:
-                continue
-            u = int(fu)
-            v = int(fv)
-            if u >= w or v >= h:
-                continue
-            if mark[v, u] >= tag:
-                continue
-            mark[v, u] = tag
-            total += cost[v, u]
+        total += _count_one(cost, mark, tag, -1, pts, off, m, th[m], J[m, 0], J[m, 1])
     return total
 
 

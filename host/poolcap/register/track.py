@@ -316,15 +316,10 @@ class Tracker:
         """Register one silhouette starting from a pose (the prediction)."""
         rig, p = self.rig, self.p
         self._frames += 1
-        sil = np.ascontiguousarray(sil, dtype=np.bool_)
-        valid = np.ascontiguousarray(valid, dtype=np.bool_)
-        cost = cost_map(sil, valid)
-        self._set_box(root_uv)
-        root_uv = np.array(root_uv, float)
+        sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
         theta = np.array(theta, float)
         pred = theta.copy()
-        omega = np.zeros_like(theta) if omega is None else np.abs(omega)
-        rng = np.clip(p.min_range_deg + 2.0 * omega, p.min_range_deg, p.max_range_deg)
+        rng = self._ranges(theta, omega)
         if wide:
             rng[:] = 180.0
         if ranges is not None:
@@ -345,24 +340,33 @@ class Tracker:
         e = self.objective(cost, root_uv, theta) + float(sil[valid].sum())
         return PoseResult(root_uv, theta, e, st, refits, tuple(self._replaced))
 
+    def _frame(self, sil, valid, root_uv):
+        """A frame's inputs as the kernels take them, its cost map, and the box the body can reach."""
+        sil = np.ascontiguousarray(sil, dtype=np.bool_)
+        valid = np.ascontiguousarray(valid, dtype=np.bool_)
+        cost = cost_map(sil, valid)
+        self._set_box(root_uv)
+        return sil, valid, cost, np.array(root_uv, float)
+
+    def _ranges(self, theta, omega):
+        """Each segment's search range: wider for a segment that was moving fast."""
+        p = self.p
+        omega = np.zeros_like(theta) if omega is None else np.abs(omega)
+        return np.clip(p.min_range_deg + 2.0 * omega, p.min_range_deg, p.max_range_deg)
+
     def fit_limb(self, sil: np.ndarray, valid: np.ndarray, root_uv, theta, pred, top: int, *, omega=None):
         """Re-fit one limb (``top`` and the segments below it) from ``pred`` with the rest of the
         body held at ``theta``; returns the new angles and eq. 7 of both poses (minus |f|), new
         first. The same 1-D chain searches as a frame's sweeps, for :mod:`.retrace`."""
         rig, p = self.rig, self.p
-        sil = np.ascontiguousarray(sil, dtype=np.bool_)
-        valid = np.ascontiguousarray(valid, dtype=np.bool_)
-        cost = cost_map(sil, valid)
-        self._set_box(root_uv)
-        root_uv = np.array(root_uv, float)
+        sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
         held = np.array(theta, float)
         members = set(int(m) for m in rig.subtrees[top])
         chain = [int(m) for m in rig.order if int(m) in members]
         new = held.copy()
         new[chain] = np.asarray(pred, float)[chain]
         guide = new.copy()
-        omega = np.zeros_like(new) if omega is None else np.abs(omega)
-        rng = np.clip(p.min_range_deg + 2.0 * omega, p.min_range_deg, p.max_range_deg)
+        rng = self._ranges(new, omega)
         for sweep in range(p.sweeps):
             self._clear_cover()
             S.render(self.cover, self.mark, rig.pts, rig.off, self._all, new, self.joints(root_uv, new), 1)
