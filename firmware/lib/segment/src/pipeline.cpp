@@ -423,7 +423,13 @@ void Pipeline::set_callback(std::function<void(Result&&)> cb) {
 
 void Pipeline::drain() {
   std::unique_lock<std::mutex> lk(impl_->m);
-  impl_->results_cv.wait(lk, [&] { return impl_->st.completed == impl_->st.submitted; });
+  // Every frame done and its result either handed to the callback or waiting to be polled: a
+  // result counts as completed when it is ready, before deliver() runs the callback outside the
+  // lock, so waiting for `completed` alone could return before the last callback had run.
+  impl_->results_cv.wait(lk, [&] {
+    return impl_->st.completed == impl_->st.submitted &&
+           impl_->taken + impl_->results.size() == impl_->st.completed;
+  });
 }
 
 void Pipeline::set_recording(bool recording) {
