@@ -17,6 +17,7 @@ The last line is ``register: fps_default=... fps_pso=... segments=15 size=640x36
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -192,6 +193,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="1,2,3",
                     help="swimming scenes rendered with these seeds (bubbles, waves, noise); the table gives the "
                          "mean RMSE and the lowest ICC over them: one rendering alone can lose a limb for a stretch")
+    ap.add_argument("--params", type=json.loads, default=None,
+                    help='tracker parameters to compare against the defaults, as JSON (TrackParams fields), '
+                         'e.g. \'{"retrace": false}\'')
     args = ap.parse_args(argv)
     from .scenes import segmented_scene
 
@@ -215,7 +219,7 @@ def main(argv=None) -> int:
             sc = segmented_scene(prof, seconds=args.seconds if prof != "running" else min(args.seconds, 1.5),
                                  seed=seed, **kw)
             t1 = time.time()
-            runs.append(evaluate_scene(sc, pso_frames=args.pso_frames if not runs else 0))
+            runs.append(evaluate_scene(sc, pso_frames=args.pso_frames if not runs else 0, params=args.params))
             print(f"\n[{name} seed {seed}: rendered and segmented {len(sc)} frames in {t1 - t0:.0f} s, registered in "
                   f"{time.time() - t1:.0f} s]")
         res = _pooled(runs)
