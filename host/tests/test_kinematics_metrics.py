@@ -136,6 +136,27 @@ def test_rotation_period_survives_an_arm_lost_in_the_same_phase_of_every_cycle()
     assert abs(cycles.rotation_period(t, [right, stuck]) - T) < 0.03
 
 
+def test_rotation_period_leaves_out_the_gap_filled_frames():
+    from poolcap.kinematics import cycles
+
+    t = np.arange(0, 7.3, 1 / 120)
+    T = 1.7
+    right = -360.0 * t / T
+    left = right + 180.0
+    # the demo's recording: the far arm filled in 60 % of every cycle, the near arm lost (and
+    # held where it was lost) for 3 s at a stretch; both flagged as filled
+    far_lost = (t % T) > 0.4 * T
+    near_lost = (t > 2.0) & (t < 5.0)
+    r = np.where(near_lost, right[np.searchsorted(t, 2.0)], right)
+    l_ = np.where(far_lost, left[np.searchsorted(t, (t // T) * T + 0.4 * T).clip(0, len(t) - 1)], left)
+    assert abs(cycles.rotation_period(t, [r, l_], measured=[~near_lost, ~far_lost]) - T) < 0.03
+    # every frame taken as measured, the held arm reads a period off by more than a quarter
+    assert abs(cycles.rotation_period(t, [r, l_]) / T - 1) > 0.25
+    # passages that cover a fraction of the trial are not its cycles
+    assert not cycles.consistent(np.array([2.0, 2.0 + T]), T, span_s=7.3)
+    assert cycles.consistent(np.array([0.5, 0.5 + T, 0.5 + 2 * T, 0.5 + 3 * T]), T, span_s=7.3)
+
+
 def test_phase_locked_starts_follow_the_arm_and_ignore_a_lost_stretch():
     from poolcap.kinematics import cycles
 

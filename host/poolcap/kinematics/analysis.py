@@ -146,11 +146,14 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
         if arm not in prof.names:
             raise UserError(f"kinematics: cycle_arm {opts.cycle_arm!r}: the {prof.name} profile has no {arm}")
         starts = cycles.rotation_cycles(t, phi[:, prof.index(arm)])
-        arms = [phi[:, prof.index(s.name)] for s in prof.segments if s.name.startswith("upper_arm")]
-        period = cycles.rotation_period(t, arms)
-        if not cycles.consistent(starts, period):
+        arm_idx = [prof.index(s.name) for s in prof.segments if s.name.startswith("upper_arm")]
+        # the stroke frequency from the frames where the arms were measured, not gap-filled
+        measured = None if track.filled is None else [~track.filled[:, i] for i in arm_idx]
+        period = cycles.rotation_period(t, [phi[:, i] for i in arm_idx], measured=measured)
+        span = float(t[-1] - t[0])
+        if not cycles.consistent(starts, period, span_s=span):
             starts = cycles.fill_missed_cycles(starts, period)
-        if not cycles.consistent(starts, period):
+        if not cycles.consistent(starts, period, span_s=span):
             # the passages disagree with the trial's period (the arm lost or swapped for a while):
             # the cycles come from the arm's phase over the whole trial instead
             starts = cycles.phase_locked_starts(t, phi[:, prof.index(arm)], period)

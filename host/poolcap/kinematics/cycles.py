@@ -32,6 +32,8 @@ def level_crossings(t: np.ndarray, y: np.ndarray, level: float, *, falling: bool
 # 1500°/s (front-crawl recovery peaks near 800°/s), and no stroke cycle is shorter than 0.5 s.
 MAX_ARM_RATE_DEG_S = 1500.0
 MIN_CYCLE_S = 0.5
+# the share of a trial whose measured frames alone give its stroke frequency (see rotation_period)
+MIN_MEASURED = 0.10
 
 
 def rotation_cycles(t: np.ndarray, angle_deg: np.ndarray, *, start_deg: float = 0.0) -> np.ndarray:
@@ -73,8 +75,8 @@ def rotation_cycles(t: np.ndarray, angle_deg: np.ndarray, *, start_deg: float = 
     return np.asarray(kept)
 
 
-def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float = MIN_CYCLE_S,
-                    max_s: float = 4.0, step_hz: float = 0.001) -> float | None:
+def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, measured: list[np.ndarray] | None = None,
+                    min_s: float = MIN_CYCLE_S, max_s: float = 4.0, step_hz: float = 0.001) -> float | None:
     """The period of the arms' turning (s): the frequency at which they turn, over the whole trial.
 
     An arm's direction on the unit circle, ``exp(i theta)``, turns once per cycle: its spectrum
@@ -84,36 +86,36 @@ def rotation_period(t: np.ndarray, arms_deg: list[np.ndarray], *, min_s: float =
     it (an autocorrelation has a peak at every multiple of the period, and an arm lost for a
     stretch of every cycle can make the second the highest). With two arms (front crawl) the
     signal is the sum of their angles, which turns twice per cycle whatever their phase lag and
-    is the same when the registration has swapped them (each arm alone would jump half a turn at
-    every swap: on the demo's recording, stretches of a second or more). Whole turns miscounted
-    do not matter. ``None`` when nothing turns between ``min_s`` and ``max_s``.
+    is the same when the registration has swapped them. Each arm alone is no use: it jumps half a
+    turn at every swap, and a far arm seen only in one phase of each cycle peaks at twice the
+    stroke frequency (the demo's recording: the far arm alone reads 71 cycles/min, the sum 36).
+
+    ``measured`` (one bool array per arm) leaves out the frames where an arm was not measured
+    (gap-filled): a spline through a gap of a second does not turn like an arm, and on the demo's
+    recording the far arm is filled in more than half of the frames. The spectrum is taken over
+    the frames where every arm was measured when they are at least ``MIN_MEASURED`` of the trial,
+    over all frames otherwise. Whole turns miscounted do not matter. ``None`` when nothing turns
+    between ``min_s`` and ``max_s``.
     """
     t = np.asarray(t, float)
     arms = [np.asarray(a, float) for a in arms_deg]
     if len(t) < 4 or not arms or not t[-1] - t[0] >= min_s:
         return None
-    # two arms: their sum alone (swapped labels, the registration's commonest slip with arms in
-    # opposition, leave it unchanged; each arm alone then jumps half a turn at every swap)
-    signals = [(arms[0] + arms[1], 2.0)] if len(arms) == 2 else [(arms[0], 1.0)]
-    dt = float(np.median(np.diff(t)))
-    grid = np.arange(t[0], t[-1], dt) - t[0]
-    freqs = np.arange(1.0 / max_s, 1.0 / min_s + step_hz, step_hz)
-    power = np.zeros((2, len(freqs)))
-    used = 0
-    for a, turns in signals:
-        ok = np.isfinite(a)
-        if ok.sum() < len(a) // 2:
-            continue
-        z = np.exp(1j * np.deg2rad(np.interp(grid + t[0], t[ok], a[ok])))
-        z = z - z.mean()  # what turns, not where it rests
-        for k, sign in enumerate((1.0, -1.0)):
-            # the demodulated mean, frequency by frequency (a DTFT on a fine grid)
-            basis = np.exp(-1j * 2.0 * np.pi * sign * turns * np.outer(freqs, grid))
-            power[k] += np.abs(basis @ z / len(z)) ** 2
-        used += 1
-    if not used:
+    a, turns = (arms[0] + arms[1], 2.0) if len(arms) == 2 else (arms[0], 1.0)
+    ok = np.isfinite(a)
+    if measured is not None:
+        both = ok & np.logical_and.reduce([np.asarray(m, bool) for m in measured])
+        if both.mean() >= MIN_MEASURED:
+            ok = both
+    if ok.mean() < MIN_MEASURED:
         return None
-    power /= used
+    tt = t[ok] - t[0]
+    z = np.exp(1j * np.deg2rad(a[ok]))
+    z = z - z.mean()  # what turns, not where it rests
+    freqs = np.arange(1.0 / max_s, 1.0 / min_s + step_hz, step_hz)
+    # the demodulated mean, frequency by frequency, either way of turning (a DTFT on a fine grid)
+    power = np.stack([np.abs(np.exp(-1j * 2.0 * np.pi * sign * turns * np.outer(freqs, tt)) @ z / len(z)) ** 2
+                      for sign in (1.0, -1.0)])
     k, j = np.unravel_index(int(np.argmax(power)), power.shape)
     if power[k, j] < 0.05:  # nothing turns: a unit vector turning steadily has power 1
         return None
@@ -146,16 +148,19 @@ def phase_locked_starts(t: np.ndarray, angle_deg: np.ndarray, period_s: float, *
     return starts[(starts >= t[0]) & (starts <= t[-1])]
 
 
-def consistent(starts: np.ndarray, period_s: float | None, *, tolerance: float = 0.25,
-               mean_tolerance: float = 0.08) -> bool:
+def consistent(starts: np.ndarray, period_s: float | None, *, span_s: float | None = None,
+               tolerance: float = 0.25, mean_tolerance: float = 0.08) -> bool:
     """Every cycle between the starts lasts the period within ``tolerance`` (a share of it), and
     on average within ``mean_tolerance``: a swimmer's strokes vary a few per cent in a trial, so
     passages that average 15 % longer than the whole trial's period have misplaced one (the demo:
-    2 cycles of 2.0 s where the period is 1.72 s, a stroke rate of 30 instead of 35 cycles/min)."""
+    2 cycles of 2.0 s where the period is 1.72 s, a stroke rate of 30 instead of 35 cycles/min).
+    With the trial's duration ``span_s``, the starts must also cover it: at most one whole cycle
+    fewer than fit in it (the demo: 1 cycle found by its passages in a trial of 4.2 periods)."""
     if period_s is None or len(starts) < 2:
         return True
     d = np.diff(np.asarray(starts, float))
-    return bool(np.all(np.abs(d / period_s - 1.0) <= tolerance)
+    covered = span_s is None or len(d) >= np.floor(span_s / period_s) - 1
+    return bool(covered and np.all(np.abs(d / period_s - 1.0) <= tolerance)
                 and abs(float(np.mean(d)) / period_s - 1.0) <= mean_tolerance)
 
 
