@@ -45,6 +45,53 @@ def test_swimming_the_other_way_gives_the_same_numbers():
         assert np.allclose(a.joints[j], b.joints[j], atol=0.05), j
 
 
+def _with_registration_jitter(track, px, seed=3):
+    """The whole body shifted by a smooth random jitter (the registration's root error: coloured,
+    strongest at a few hertz), every joint alike."""
+    from scipy import signal
+
+    rng = np.random.default_rng(seed)
+    sos = signal.butter(2, 12.0, fs=track.fps, output="sos")
+    j = signal.sosfiltfilt(sos, rng.normal(0, 1, (track.n_frames, 2)), axis=0)
+    j *= px / j.std(axis=0)
+    track.proximal_uv = track.proximal_uv + j[:, None, :]
+    track.distal_uv = track.distal_uv + j[:, None, :]
+    return track
+
+
+def test_a_swimmers_velocity_variation_survives_coloured_registration_error():
+    track, truth, dlt = synthetic.swim_track(fps=120.0, seed=7)
+    track = _with_registration_jitter(track, px=4.0)
+    res = analysis.analyse(track, lambda p, size: dlt.reconstruct(p))
+    m = res.metrics
+    assert m["velocity_cv_pct"] == pytest.approx(truth.velocity_cv_pct, abs=3.0), m["com_velocity_smoothing"]
+    assert m["com_velocity_smoothing"]["cutoff_rule"] == "6 x the stroke frequency"
+    # the whitest residual lies above the jitter's band, where the variation reads 4 x the truth
+    fc, _ = smoothing.auto_cutoff(res.com_m, track.fps, fmin=6 * truth.stroke_rate_cpm / 60)
+    free = analysis.analyse(track, lambda p, size: dlt.reconstruct(p), analysis.Options(cutoff_hz=fc))
+    assert fc > 15 and free.metrics["velocity_cv_pct"] > 2 * truth.velocity_cv_pct
+
+
+def test_missing_frames_are_put_back_on_the_time_base():
+    track, truth, dlt = synthetic.swim_track(fps=120.0, seed=7)
+    keep = np.ones(track.n_frames, bool)
+    keep[300:310] = False  # 83 ms not registered
+    keep[600:602] = False  # two frames dropped
+    cut = analysis.Track(track.profile, track.time_s[keep], track.angles_deg[keep], track.proximal_uv[keep],
+                         track.distal_uv[keep], track.image_size)
+    res = analysis.analyse(cut, lambda p, size: dlt.reconstruct(p))
+    assert len(res.time_s) == track.n_frames and np.allclose(np.diff(res.time_s), 1 / 120.0)
+    m = res.metrics
+    assert m["mean_speed_mps"] == pytest.approx(truth.speed_mps, rel=0.005)
+    assert m["velocity_cv_pct"] == pytest.approx(truth.velocity_cv_pct, abs=0.5)
+    # a longer gap ends the stretch analysed: the longer side is kept
+    keep[300:360] = False
+    cut = analysis.Track(track.profile, track.time_s[keep], track.angles_deg[keep], track.proximal_uv[keep],
+                         track.distal_uv[keep], track.image_size)
+    res = analysis.analyse(cut, lambda p, size: dlt.reconstruct(p))
+    assert res.time_s[0] == pytest.approx(track.time_s[360]) and res.time_s[-1] == pytest.approx(track.time_s[-1])
+
+
 @pytest.mark.parametrize("fraction", [0.4, 0.5, 0.6])
 def test_index_of_coordination(fraction):
     # a straight arm turning with the body at rest: propulsion lasts exactly the under-water part

@@ -72,24 +72,71 @@ def _foot_points(prof: body.Profile, prox, dist) -> dict[str, list[np.ndarray]]:
     return {(s.side or "r"): [prox[:, i], dist[:, i]] for i, s in enumerate(prof.segments) if s.name.startswith("foot")}
 
 
+# A swimmer's CoM is low-passed at this multiple of the stroke frequency unless a cut-off is given.
+SWIM_COM_HARMONICS = 6.0
+
+# Frames missing from a track (dropped by the camera, or not registered: a silhouette too small)
+# up to this long are put back by interpolation; a longer gap ends the stretch analysed.
+MAX_GAP_S = 0.1
+
+
 def _in_view(track: Track) -> tuple[Track, tuple[int, int] | None]:
-    """The longest run of frames with every joint position known (the athlete in view, gaps
-    filled); the whole track when nothing is missing."""
+    """The longest stretch of frames with every joint position known (the athlete in view, gaps
+    filled) and no frames missing for longer than ``MAX_GAP_S``, put on a uniform time base.
+
+    The smoothing filter, the derivatives and the exports (C3D, TRC: one frame rate) all take the
+    samples as evenly spaced; a track with 30 frames missing treated as if they were consecutive
+    puts the swimmer's 0.2 m of progress into one frame (the demo's recording starts with islands
+    of frames between gaps of 30, where the half-entered body was not registered)."""
     ok = np.isfinite(track.proximal_uv).all(axis=(1, 2)) & np.isfinite(track.distal_uv).all(axis=(1, 2))
-    if ok.all():
+    t = track.time_s
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    # a frame after a long gap starts a new stretch
+    cut = np.r_[False, np.diff(t) > MAX_GAP_S]
+    if ok.all() and not cut.any() and np.allclose(np.diff(t), dt, rtol=0.25):
         return track, None
-    runs = swimming._runs(ok)
+    runs = [(a + i0, a + i1) for a, b in swimming._runs(ok)
+            for i0, i1 in _split(b - a, np.flatnonzero(cut[a:b]))]
     if not runs:
         raise UserError("the track has no frame with every joint position known: run gap filling ('fill') first")
-    a, b = max(runs, key=lambda r: r[1] - r[0])
+    a, b = max(runs, key=lambda r: t[r[1] - 1] - t[r[0]])
     if b - a < 12:
         raise UserError(f"the longest stretch of frames with every joint known is {b - a} frames: too short; "
                         "run gap filling ('fill') first")
     sl = slice(a, b)
-    sub = Track(track.profile, track.time_s[sl], track.angles_deg[sl], track.proximal_uv[sl], track.distal_uv[sl],
+    sub = Track(track.profile, t[sl], track.angles_deg[sl], track.proximal_uv[sl], track.distal_uv[sl],
                 track.image_size, None if track.above_water is None else track.above_water[sl],
                 None if track.filled is None else track.filled[sl], dict(track.meta))
-    return sub, (int(a), int(b))
+    return _uniform(sub, dt), (int(a), int(b))
+
+
+def _split(n: int, cuts: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of the pieces of range(n) that begin at each index in ``cuts``."""
+    edges = [0, *[int(c) for c in cuts if 0 < c < n], n]
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def _uniform(track: Track, dt: float) -> Track:
+    """The track sampled every ``dt`` from its first frame: missing frames interpolated (joint
+    positions linearly, angles the short way round) and flagged as filled."""
+    t = track.time_s
+    n = int(round((t[-1] - t[0]) / dt)) + 1
+    grid = t[0] + dt * np.arange(n)
+    if n == len(t) and np.allclose(t, grid, atol=0.25 * dt):
+        return track
+    nearest = np.abs(grid[:, None] - t[None, :]).argmin(axis=1) if n * len(t) < 4e7 else np.searchsorted(t, grid).clip(0, len(t) - 1)
+    present = np.abs(t[nearest] - grid) < 0.25 * dt
+
+    def interp(x):
+        flat = x.reshape(len(t), -1)
+        return np.stack([np.interp(grid, t, flat[:, j]) for j in range(flat.shape[1])], axis=1).reshape((n, *x.shape[1:]))
+
+    ang = np.degrees(np.unwrap(np.radians(track.angles_deg), axis=0))
+    angles = (interp(ang) + 180.0) % 360.0 - 180.0
+    filled = ~present[:, None] | (np.zeros((n, track.angles_deg.shape[1]), bool) if track.filled is None
+                                 else track.filled[nearest])
+    return Track(track.profile, grid, angles, interp(track.proximal_uv), interp(track.distal_uv), track.image_size,
+                 None if track.above_water is None else track.above_water[nearest], filled, dict(track.meta))
 
 
 def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
@@ -163,10 +210,21 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
         raise UserError("fewer than two cycle starts found: record at least one complete cycle "
                         "(two or more for metrics)")
     f_cycle = 1.0 / float(np.median(np.diff(starts)))
-    sm = smoothing.smooth(com, fs, method=opts.smoothing, cutoff_hz=opts.cutoff_hz,
+    cutoff = opts.cutoff_hz
+    rule = "given" if cutoff is not None else "residual whiteness"
+    if cutoff is None and prof.name != "running" and opts.smoothing == "butterworth":
+        # A swimmer's CoM: the cut-off from the stroke, not from the residual. Its surge lies at
+        # the stroke frequency's first harmonics (two pulls a cycle in front crawl, two kicks in
+        # butterfly), and the registration's error is coloured, strongest at 2-5 Hz and falling
+        # above: the whitest residual lies far above the signal's band (the demo's recording:
+        # 16-20 Hz, a velocity CV of 66-121 % where the swimmer's is 18 %; at 6 x the stroke
+        # frequency 20-27 %).
+        cutoff, rule = SWIM_COM_HARMONICS * f_cycle, f"{SWIM_COM_HARMONICS:g} x the stroke frequency"
+    sm = smoothing.smooth(com, fs, method=opts.smoothing, cutoff_hz=cutoff,
                           spline_smooth=opts.spline_smooth, min_cutoff_hz=6 * f_cycle)
     info = {"method": sm.method, "cutoff_hz": sm.cutoff_hz, "whiteness": sm.whiteness,
-            "min_cutoff_hz": 6 * f_cycle if sm.method == "butterworth" and opts.cutoff_hz is None else None}
+            "cutoff_rule": rule if sm.method == "butterworth" else None,
+            "min_cutoff_hz": 6 * f_cycle if sm.method == "butterworth" and cutoff is None else None}
 
     if prof.name == "running":
         metrics = running.run_metrics(t, cts, com_x=sm.value[:, 0], belt_speed_mps=opts.belt_speed_mps,
@@ -178,8 +236,9 @@ def analyse(track: Track, to_world, opts: Options | None = None) -> Result:
                 i = prof.index(s.name)
                 # the hand's centre: halfway along the hand segment
                 c = 0.5 * (prox[:, i] + dist[:, i])
-                vx = smoothing.smooth(c[:, 0], fs, method="butterworth",
-                                      cutoff_hz=sm.cutoff_hz or 10 * f_cycle).derivative
+                # the hand's own cut-off (it turns faster than the CoM surges): by residual
+                # whiteness, from 10 x the stroke frequency up
+                vx = smoothing.smooth(c[:, 0], fs, method="butterworth", min_cutoff_hz=10 * f_cycle).derivative
                 if track.above_water is not None:
                     above = track.above_water[:, i]
                 else:
