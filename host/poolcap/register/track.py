@@ -119,7 +119,7 @@ class PoseResult:
 
 def cost_map(sil: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """1 - 2 f inside the valid region, 0 outside (see :mod:`.kernels`)."""
-    c = np.empty(sil.shape, np.float32)
+    c = np.empty(sil.shape, np.int8)
     K.cost_map(np.ascontiguousarray(sil, np.bool_), np.ascontiguousarray(valid, np.bool_), c)
     return c
 
@@ -136,6 +136,10 @@ class Tracker:
         if self.p.coupled_range_deg is None:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
         self.cover = np.zeros(self.shape, np.int16)
+        # eq. 7's per-pixel cost (-1, 0, 1; int8: the searches read it at random points, and a quarter
+        # of float32's size stays in cache), see _frame
+        self._cost = np.zeros(self.shape, np.int8)
+        self._cost_box = (0, 0, 0, 0)  # where _cost was last filled
         self.mark = np.zeros(self.shape, np.int32)
         self._box = (slice(0, self.shape[0]), slice(0, self.shape[1]))
         # how far any model point can be from the root joint, whatever the angles
@@ -337,16 +341,21 @@ class Tracker:
             st = self._last_front  # the last stats() call was at the final pose
         else:
             st = self.stats(sil, valid, root_uv, theta)
-        e = self.objective(cost, root_uv, theta) + float(sil[valid].sum())
+        e = self.objective(cost, root_uv, theta) + float(K.count_on(sil, valid))
         return PoseResult(root_uv, theta, e, st, refits, tuple(self._replaced))
 
     def _frame(self, sil, valid, root_uv):
         """A frame's inputs as the kernels take them, its cost map, and the box the body can reach."""
         sil = np.ascontiguousarray(sil, dtype=np.bool_)
         valid = np.ascontiguousarray(valid, dtype=np.bool_)
-        cost = cost_map(sil, valid)
+        old = self._cost_box
         self._set_box(root_uv)
-        return sil, valid, cost, np.array(root_uv, float)
+        (v0, v1), (u0, u1) = ((b.start or 0, b.stop) for b in self._box)
+        # the cost only where this frame's poses can reach, in a buffer kept across frames (a
+        # fresh full-frame map was a tenth of a frame's time, mostly first-touch page faults)
+        K.cost_map_box(sil, valid, self._cost, *old, v0, v1, u0, u1)
+        self._cost_box = (v0, v1, u0, u1)
+        return sil, valid, self._cost, np.array(root_uv, float)
 
     def _ranges(self, theta, omega):
         """Each segment's search range: wider for a segment that was moving fast."""
