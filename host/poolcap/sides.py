@@ -35,6 +35,78 @@ def limb_pairs(prof: body.Profile) -> list[tuple[list[int], list[int]]]:
     return pairs
 
 
+def _slope(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+    """Weighted least-squares slope of y(t) (deg/frame) and the mean weight; NaN if too few."""
+    ok = np.isfinite(y) & (w > 0)
+    if ok.sum() < 3:
+        return float("nan"), 0.0
+    t, y, w = t[ok], y[ok], w[ok]
+    tc = t - np.average(t, weights=w)
+    return float(np.sum(w * tc * (y - np.average(y, weights=w))) / np.sum(w * tc * tc)), float(w.mean())
+
+
+def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
+                       near_deg: float = 6.0, window: int = 10, gap: int = 2, margin: float = 0.3,
+                       unseen_weight: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """Relabel the first segments of a limb pair (thighs, upper arms) where the registration made
+    them bounce off each other instead of crossing.
+
+    In a side view two thighs that cross are one shape for a few frames; when they part, the
+    registration may give each label the other's thigh (eq. 7 cannot tell which is which, and the
+    near thigh's model, the larger, takes whichever fits it better). Each limb keeps moving
+    through a crossing: at every touch point (the two angles within ``near_deg``, the closest
+    frame of a stretch of ``window`` frames) the slopes of both angles over ``window`` frames on
+    each side (``gap`` frames around the touch left out) are compared with the labels kept and
+    exchanged; the exchange is made where it continues both slopes better by ``margin`` deg/frame
+    (frames where a segment is not seen count ``unseen_weight``). The labels change from the
+    touch point on, away from the key frame, where they are known. Only the first segments: the
+    segments below them were fitted from the knee or shoulder the registration chose, so they
+    follow their own limb (front crawl: thighs exchanged over 28 frames, the shanks not).
+
+    Returns the relabelled angles and ``crossed`` (F, n_pairs) bool, where the first segments
+    were exchanged relative to ``theta``.
+    """
+    theta = np.array(theta, float)
+    F = len(theta)
+    pairs = limb_pairs(prof)
+    crossed = np.zeros((F, len(pairs)), bool)
+    t = np.arange(F, dtype=float)
+    for k, (R, L) in enumerate(pairs):
+        r, l_ = R[0], L[0]
+        ad = np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0)
+        minima = [i for i in range(1, F - 1) if ad[i] <= near_deg and ad[i] <= ad[i - 1] and ad[i] < ad[i + 1]]
+        touches: list[int] = []
+        for i in sorted(minima, key=lambda i: ad[i]):  # the closest frame of each crossing
+            if all(abs(i - j) > window for j in touches):
+                touches.append(i)
+        flip = np.zeros(F, bool)
+        ys = {m: np.degrees(np.unwrap(np.radians(theta[:, m]))) for m in (r, l_)}
+        ws = {m: np.where(seen[:, m], 1.0, unseen_weight) for m in (r, l_)}
+        for c in touches:
+            lo = slice(max(0, c - gap - window), max(0, c - gap))
+            hi = slice(min(F, c + gap + 1), min(F, c + gap + 1 + window))
+            if lo.stop - lo.start < 4 or hi.stop - hi.start < 4:
+                continue
+            (a0, wa0), (a1, wa1) = (_slope(t[s_], ys[r][s_], ws[r][s_]) for s_ in (lo, hi))
+            (b0, wb0), (b1, wb1) = (_slope(t[s_], ys[l_][s_], ws[l_][s_]) for s_ in (lo, hi))
+            if not np.all(np.isfinite([a0, a1, b0, b1])):
+                continue
+            keep = min(wa0, wa1) * abs(a1 - a0) + min(wb0, wb1) * abs(b1 - b0)
+            swap = min(wa0, wb1) * abs(b1 - a0) + min(wb0, wa1) * abs(a1 - b0)
+            flip[c] = swap + margin < keep
+        state = False
+        for i in range(key_index + 1, F):
+            state ^= bool(flip[i])
+            crossed[i, k] = state
+        state = False
+        for i in range(key_index - 1, -1, -1):
+            state ^= bool(flip[i])
+            crossed[i, k] = state
+        rows = np.nonzero(crossed[:, k])[0]
+        theta[rows, r], theta[rows, l_] = theta[rows, l_].copy(), theta[rows, r].copy()
+    return theta, crossed
+
+
 def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
              velocity_weight: float = 1.0, margin_deg: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
     """Relabel right/left limbs for continuity.

@@ -1,8 +1,13 @@
 """Analysis stage ``sides``: right/left identification by continuity (thesis 2.2.4, 4.2.4).
 
-Parameters (section ``[sides]``): ``velocity_weight`` (1.0), ``margin_deg`` (2.0).
+Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchange shows as a
+jump), then the thighs or upper arms that the registration made bounce off each other where they
+crossed (:func:`poolcap.sides.untangle_crossings`: no jump, only the slopes tell).
+
+Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
+``velocity_weight`` (1.0), ``margin_deg`` (2.0).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
-continuity says so, and ``swapped`` per frame and limb pair), ``segment_angles.csv``.
+continuity says so, ``crossed`` and ``swapped`` per frame and limb pair), ``segment_angles.csv``.
 """
 
 from __future__ import annotations
@@ -16,28 +21,39 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import load_npz, save_npz, write_angles_csv
-    from .sides import identify, limb_pairs
+    from .sides import identify, limb_pairs, untangle_crossings
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
     prof = body.profile(str(reg["profile"]))
+    out = dict(reg)
+    per_segment = ("under_water", "fit", "exposed", "confidence", "above_water", "occluded", "proximal_uv", "distal_uv")
+    key_frame = int(reg["key_index"])
+
+    def relabel(exchanged, first_only):
+        # every per-segment array follows its limb's new label (the fill stage recomputes the
+        # joint positions from the angles)
+        for k, (R, L) in enumerate(limb_pairs(prof)):
+            rows = np.nonzero(exchanged[:, k])[0]
+            r, l_ = ([R[0]], [L[0]]) if first_only else (R, L)
+            for name in per_segment:
+                a = out[name].copy()
+                a[np.ix_(rows, r)], a[np.ix_(rows, l_)] = out[name][np.ix_(rows, l_)], out[name][np.ix_(rows, r)]
+                out[name] = a
+
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
-    theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=int(reg["key_index"]),
+    theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
                               margin_deg=float(ctx.params.get("margin_deg", 2.0)))
-    out = dict(reg)
+    relabel(swapped, False)
+    crossed = np.zeros_like(swapped)
+    if ctx.params.get("crossings", True):
+        seen = ~(out["above_water"] | out["occluded"]) & np.isfinite(theta)
+        theta, crossed = untangle_crossings(theta, seen, prof, key_index=key_frame,
+                                            near_deg=float(ctx.params.get("crossing_near_deg", 6.0)))
+        relabel(crossed, True)
     out["theta_deg"] = theta
-    # every per-segment array follows its limb's new label
-    for k, (R, L) in enumerate(limb_pairs(prof)):
-        rows = np.nonzero(swapped[:, k])[0]
-        for key in ("under_water", "fit", "exposed", "confidence", "above_water", "occluded"):
-            a = out[key].copy()
-            a[np.ix_(rows, R)], a[np.ix_(rows, L)] = out[key][np.ix_(rows, L)], out[key][np.ix_(rows, R)]
-            out[key] = a
-        for key in ("proximal_uv", "distal_uv"):
-            a = out[key].copy()
-            a[np.ix_(rows, R)], a[np.ix_(rows, L)] = out[key][np.ix_(rows, L)], out[key][np.ix_(rows, R)]
-            out[key] = a
     out["swapped"] = swapped
+    out["crossed"] = crossed
     npz = save_npz(ctx.out / "sides.npz", **out)
     csv = write_angles_csv(ctx.out / "segment_angles.csv", list(reg["segment_names"]), reg["sequence"],
                            reg["timestamp_ns"], theta, {"above_water": out["above_water"], "occluded": out["occluded"]})

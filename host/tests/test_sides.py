@@ -54,3 +54,29 @@ def test_unseen_frames_keep_the_labels_and_the_key_frame_anchors_them():
     fixed, sw = identify(truth, seen, prof, key_index=120)
     assert not sw.any()  # correct labels stay as they are, forward and backward of the key frame
     assert np.allclose(fixed, truth)
+
+
+def test_thighs_that_bounced_off_each_other_are_crossed_back():
+    from poolcap.sides import untangle_crossings
+
+    prof, truth = crossing_legs(n=240)
+    R, L = limb_pairs(prof)[0]
+    r, l_ = R[0], L[0]
+    rng = np.random.default_rng(4)
+    est = truth + rng.normal(0, 0.4, truth.shape)  # the registration's jitter
+    # a registration that made the thighs bounce at the second crossing and keep the other's
+    # thigh until the fourth: the shanks stayed on their own legs
+    cross = np.nonzero(np.diff(np.sign(truth[:, r] - truth[:, l_])))[0]
+    a, b = cross[1] + 1, cross[3] + 1
+    est[a:b, r], est[a:b, l_] = est[a:b, l_].copy(), est[a:b, r].copy()
+    seen = np.ones_like(est, bool)
+    seen[:, l_] = rng.random(len(est)) < 0.5  # the far thigh mostly behind the near one
+    fixed, crossed = untangle_crossings(est, seen, prof, key_index=0)
+    assert crossed[a + 3:b - 3, 0].all() and not crossed[:a - 3, 0].any() and not crossed[b + 3:, 0].any()
+    err = np.abs(fixed[:, [r, l_]] - truth[:, [r, l_]])
+    assert np.percentile(err, 95) < 2.0, np.percentile(err, 95)
+    assert np.array_equal(fixed[:, R[1:] + L[1:]], est[:, R[1:] + L[1:]])  # the shanks and feet untouched
+    # legs that crossed as they should are left alone, key frame before or after
+    for key in (0, 200):
+        same, crossed = untangle_crossings(truth + rng.normal(0, 0.4, truth.shape), seen, prof, key_index=key)
+        assert not crossed.any()
