@@ -8,7 +8,7 @@ from poolcap.model.joints import capsule_masks
 from poolcap.model.labels import model_from_masks
 from poolcap.register.pipeline import register_sequence
 from poolcap.register.rig import Rig
-from poolcap.register.track import Tracker, cost_map
+from poolcap.register.track import Tracker, TrackParams, cost_map
 
 H, W = 360, 640
 
@@ -210,3 +210,21 @@ def test_a_re_placed_limb_is_tracked_back_over_the_frames_it_was_lost():
     # the lost frames are right again, and the frames before, right already, stay right
     err = np.abs(theta[:12][:, [ua, fa]] - truth[:12][:, [ua, fa]])
     assert err.max() < 3.0, err.round(1)  # the tracker's own precision on these renderings
+
+
+def test_an_arm_is_not_re_placed_along_the_other_arm():
+    from poolcap.model.template import neutral_pose
+
+    prof = body.FRONT_CRAWL
+    th = neutral_pose(prof, 1).astype(float)
+    tr = Tracker(Rig.from_model(template_model(prof, th)[0]), (H, W))
+    ua_r, ua_l, th_r = (prof.index(n) for n in ("upper_arm_r", "upper_arm_l", "thigh_r"))
+    trial = th.copy()
+    trial[ua_r] = trial[ua_l] + 12.0  # the near arm searched for above water, found on the far one
+    assert tr._on_partner_angle(ua_r, trial)
+    trial[ua_r] = trial[ua_l] + 180.0  # in opposition, as front crawl's arms are
+    assert not tr._on_partner_angle(ua_r, trial)
+    trial[th_r] = trial[prof.index("thigh_l")] + 5.0  # legs cross every kick: no such rule
+    assert not tr._on_partner_angle(th_r, trial)
+    trial[ua_r] = trial[ua_l] + 12.0
+    assert not Tracker(tr.rig, (H, W), TrackParams(recover_min_partner_deg_arm=0.0))._on_partner_angle(ua_r, trial)

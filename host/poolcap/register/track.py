@@ -81,6 +81,7 @@ class TrackParams:
     recover_grid_step_deg: float = 4.0  # a lost limb's grid: its angle at this step, its main child's joint at twice it
     recover_max_partner_share: float = 0.5  # ... nor one lying mostly on the other side's same leg
     recover_max_partner_share_arm: float = 0.3  # ... or arm (arms in opposition hardly overlap; legs do)
+    recover_min_partner_deg_arm: float = 30.0  # ... nor an arm re-placed this close to the other arm's angle
     recover_tie_px_per_deg2: float = 0.002  # the grid's tie-break toward the current angles
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
@@ -177,6 +178,7 @@ class Tracker:
         self._core = np.array([int(s) for s in rig.order if int(s) not in limbset], np.int64)
         self._limbs_all = np.array([int(s) for s in rig.order if int(s) in limbset], np.int64)
         self._pre_recover = np.zeros(rig.n)
+        self._arm_tops = {t for t in self._limb_tops if arm[t]}
         self._replaced: list[int] = []
         # how far the joint to a segment's main child slides in the first sweep: wide for the
         # arms (an elbow bent where the arm is straight, the hand in place), not for the legs,
@@ -427,7 +429,8 @@ class Tracker:
                     st_t = self.stats(sil, valid, root_uv, trial, internal=True)
                     uw_pts = st_t[sub, 1].sum()
                     if (uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts
-                            and self._share_on_partner(seg, valid) <= self._max_partner[seg]):
+                            and self._share_on_partner(seg, valid) <= self._max_partner[seg]
+                            and not self._on_partner_angle(seg, trial)):
                         theta, e_best, found = trial, e, True
             if found:
                 kept += 1
@@ -440,6 +443,18 @@ class Tracker:
         if kept:
             st = self.stats(sil, valid, root_uv, theta, internal=True)
         return theta, st, kept
+
+    def _on_partner_angle(self, seg: int, theta) -> bool:
+        """An arm re-placed along the other arm (their first segments within
+        ``recover_min_partner_deg_arm``). In front crawl the arms are half a turn apart; an
+        arm searched for while above water (the recovery) finds the other arm's pixels when that
+        arm's model has sunk into the trunk, which the pixel-share test cannot see (the demo: the
+        near arm on the far one for 81 frames)."""
+        partner = self._partner.get(seg)
+        lim = self.p.recover_min_partner_deg_arm
+        if partner is None or not lim or seg not in self._arm_tops:
+            return False
+        return abs((theta[seg] - theta[partner] + 180.0) % 360.0 - 180.0) < lim
 
     def _share_on_partner(self, seg: int, valid) -> float:
         """Share of the limb's under-water pixels (at the pose of the last :meth:`stats`) lying on
