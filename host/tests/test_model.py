@@ -154,3 +154,29 @@ def test_cli_makes_and_shows_models(tmp_path, capsys):
     # bad input: a clear message and status 2, no traceback
     assert main(["model", "labels", str(tmp_path / "nope.png"), "--profile", "butterfly", "-o", str(tmp_path / "x.npz")]) == 2
     assert "cannot read the label image" in capsys.readouterr().err
+
+
+def test_a_segment_hidden_at_the_key_frame_takes_the_other_sides_shape():
+    from poolcap.model.joints import capsule_masks
+    from poolcap.model.labels import model_from_masks
+
+    prof = body.FRONT_CRAWL
+    theta, chain, h = pose(prof)
+    masks = capsule_masks(prof, chain.proximal, chain.distal, h, (H, W))
+    fr, fl = prof.index("forearm_r"), prof.index("forearm_l")
+    # the far forearm behind the body: only its elbow end is seen
+    p0, p1 = chain.proximal[fl], chain.distal[fl]
+    vv, uu = np.mgrid[0:H, 0:W]
+    along = ((uu - p0[0]) * (p1[0] - p0[0]) + (vv - p0[1]) * (p1[1] - p0[1])) / np.sum((p1 - p0) ** 2)
+    masks[fl] = masks[fl] & (along < 0.15)
+    kw = dict(proximal=chain.proximal, distal=chain.distal, height_px=h, caps=False)
+    seen = model_from_masks(prof, masks, complete=False, **kw)
+    assert len(seen.points[fl]) < 0.3 * len(seen.points[fr])
+    m = model_from_masks(prof, masks, **kw)
+    assert abs(len(m.points[fl]) / len(m.points[fr]) - 1) < 0.1
+    assert "forearm_l" in m.notes["hidden_at_key_frame"] and len(m.notes["hidden_at_key_frame"]) == 1
+    # on the far forearm's own axis, from its elbow to its wrist
+    q = m.points[fl]
+    t = ((q - p0) @ (p1 - p0)) / np.sum((p1 - p0) ** 2)
+    assert t.min() > -0.2 and t.max() < 1.2 and np.ptp(t) > 0.9
+    assert np.array_equal(m.points[fr], seen.points[fr])  # the seen segments as they were

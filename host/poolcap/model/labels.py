@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import body
 from ..errors import UserError
+from .hidden import complete_hidden
 from .model_file import Model
 
 # Distinct colours (RGB) for label images painted by hand, in profile order.
@@ -116,8 +117,9 @@ def add_joint_caps(prof: body.Profile, masks: list[np.ndarray], proximal: np.nda
 
 def model_from_masks(prof: body.Profile, masks: list[np.ndarray], *, proximal=None, distal=None,
                      height_px: float | None = None, source: str = "labels", key_sequence: int = -1,
-                     caps: bool = True) -> Model:
-    """Build a model from per-segment masks; joints from overlaps unless given."""
+                     caps: bool = True, complete: bool = True) -> Model:
+    """Build a model from per-segment masks; joints from overlaps unless given. ``complete``:
+    segments hidden at the key frame take the other side's shape (:mod:`.hidden`)."""
     n = len(prof.segments)
     names = prof.names
     missing = [prof.segments[i].name for i in range(n) if masks[i].sum() < 3]
@@ -157,8 +159,14 @@ def model_from_masks(prof: body.Profile, masks: list[np.ndarray], *, proximal=No
     distal = np.asarray(distal, float)
     if height_px is None:
         height_px = estimate_height_px(prof, proximal, distal)
+    notes = {}
+    if complete:
+        points, hidden = complete_hidden(prof, points, proximal, distal)
+        if hidden:
+            notes["hidden_at_key_frame"] = hidden
     return Model(profile=prof.name, image_size=masks[0].shape, height_px=float(height_px), points=points,
-                 proximal=proximal, distal=distal, labels=labels, source=source, key_sequence=key_sequence)
+                 proximal=proximal, distal=distal, labels=labels, source=source, key_sequence=key_sequence,
+                 notes=notes)
 
 
 def from_label_image(labels: np.ndarray, profile: str, *, height_px: float | None = None,

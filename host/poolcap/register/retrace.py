@@ -7,7 +7,8 @@ splash, where too little of it is segmented to pull it in). Going the other way 
 limb comes from frames where it is clearly seen. So the limb alone is tracked back from the
 re-placed pose, the rest of the body held at each frame's result, and its angles are kept
 frame by frame where eq. 7 prefers them. It stops where eq. 7 gains nothing for a few frames in
-a row (the two tracks agree, or the limb is above water where neither can be checked), or after
+a row (the two tracks agree, or the limb is above water where neither can be checked), where it
+would lie on the other side's same limb (as the lost-limb search refuses), or after
 ``retrace_max_frames``.
 """
 
@@ -31,7 +32,12 @@ def retrace_limb(eng, sils, valid_of, root, theta, start: int, top: int, directi
         if (i - stop) * direction >= 0 or not np.all(np.isfinite(theta[i])):
             break
         pred = t1 + p.velocity_damping * (t1 - t0)
-        new, e_new, e_old = eng.fit_limb(sils[i], valid_of(i), root[i], theta[i], pred, top, omega=t1 - t0)
+        sil, valid = sils[i], valid_of(i)
+        new, e_new, e_old = eng.fit_limb(sil, valid, root[i], theta[i], pred, top, omega=t1 - t0)
+        if e_new < e_old - p.retrace_gain_px and eng.lies_on_partner(sil, valid, root[i], new, top):
+            # the re-track has slid onto the other side's same limb (an arm traced back into its
+            # blind recovery finds the other arm's pixels): what the lost-limb search refuses
+            break
         if e_new < e_old - p.retrace_gain_px:
             theta[i] = new
             changed.append(i)

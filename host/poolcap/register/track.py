@@ -456,6 +456,19 @@ class Tracker:
             return False
         return abs((theta[seg] - theta[partner] + 180.0) % 360.0 - 180.0) < lim
 
+    def lies_on_partner(self, sil, valid, root_uv, theta, top: int) -> bool:
+        """Arm ``top`` at ``theta`` lies on the other arm, by the lost-limb search's tests: too
+        much of its pixels on it, or along it. Legs are not tested: they cross every kick, and a
+        thigh behind the other is what a side view shows (the re-traced legs lost 0.2° of thigh
+        RMSE over 9 front crawl renderings when they were)."""
+        if top not in self._arm_tops:
+            return False
+        sil = np.ascontiguousarray(sil, dtype=np.bool_)
+        valid = np.ascontiguousarray(valid, dtype=np.bool_)
+        self.stats(sil, valid, np.asarray(root_uv, float), np.asarray(theta, float), internal=True)
+        return (self._share_on_partner(top, valid) > self._max_partner[top]
+                or self._on_partner_angle(top, theta))
+
     def _share_on_partner(self, seg: int, valid) -> float:
         """Share of the limb's under-water pixels (at the pose of the last :meth:`stats`) lying on
         the other side's same limb: an arm re-placed onto the other arm explains pixels the other
