@@ -18,8 +18,9 @@ SYSROOT="$ARM64_DIR/sysroot"
 LIST=firmware/cross/sysroot-packages.txt
 SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
 
-# 1. Tools on this machine (amd64): cross compiler, user-mode emulator, sysroot builder.
-host_pkgs="g++-aarch64-linux-gnu qemu-user-static mmdebstrap"
+# 1. Tools on this machine (amd64): cross compiler, user-mode emulator, sysroot builder (gpg: it
+#    checks the archive signatures).
+host_pkgs="g++-aarch64-linux-gnu qemu-user-static mmdebstrap gpg"
 missing=""
 for p in $host_pkgs; do
   [ "$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)" = "install ok installed" ] || missing="$missing $p"
@@ -46,7 +47,8 @@ if [ -z "${ARM64_MIRROR:-}" ]; then
                  awk -v c="$codename" '$2 == c || index($2, c "-") == 1' | sort -u | tr '\n' ' ')
 fi
 [ -n "${ARM64_MIRROR// /}" ] || { echo "arm64-setup: no apt source for $codename found; set ARM64_MIRROR='URI SUITE ...'" >&2; exit 1; }
-want="codename=$codename packages=$pkgs mirror=$ARM64_MIRROR"
+# layout= names the post-processing below: a change to it rebuilds existing sysroots.
+want="layout=2 codename=$codename packages=$pkgs mirror=$ARM64_MIRROR"
 stamp="$SYSROOT/.poolcap-sysroot"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
   exit 0
@@ -59,8 +61,9 @@ rm -rf "$tmp"
 sources=()
 set -- $ARM64_MIRROR
 while [ $# -ge 2 ]; do sources+=("deb [arch=arm64] $1 $2 main"); shift 2; done
+# --skip=cleanup/apt/cache keeps the .deb files for the alternatives step below; removed after it.
 nice -n 19 mmdebstrap --quiet --variant=extract --architectures=arm64 --include="$pkgs" \
-  --aptopt='Acquire::Retries "3"' "$codename" "$tmp" "${sources[@]}"
+  --skip=cleanup/apt/cache --aptopt='Acquire::Retries "3"' "$codename" "$tmp" "${sources[@]}"
 
 # Absolute symbolic links (e.g. lib*.so -> /lib/aarch64-linux-gnu/lib*.so.N) would point into this
 # machine's own root when the linker or qemu follows them: make them relative to the sysroot.
@@ -70,6 +73,27 @@ find "$root" -type l -lname '/*' -print0 |
     target=$(readlink "$link")
     ln -sfn "$(realpath -ms --relative-to="$(dirname "$link")" "$root$target")" "$link"
   done
+
+# Some libraries reach their users only through Debian's alternatives, which the packages'
+# maintainer scripts set up (OpenCV's core needs libblas.so.3 and liblapack.so.3 that way). Do what
+# those `update-alternatives --install LINK NAME PATH PRIORITY` calls would: for each link, the
+# installed choice of highest priority.
+for deb in "$root"/var/cache/apt/archives/*.deb; do
+  dpkg-deb --ctrl-tarfile "$deb" | tar -xOf - --wildcards './postinst' 2>/dev/null || true
+done | sed -e ':a' -e '/\\$/N; s/\\\n//; ta' |
+  awk '{gsub(/"/, "")} $1 == "update-alternatives" && $2 == "--install" && NF >= 6 {print $6, $3, $5}' |
+  sort -k1,1nr | awk '{print $2, $3}' |
+  while read -r link path; do
+    if [ -e "$root$path" ] && [ ! -e "$root$link" ]; then
+      ln -sfn "$(realpath -ms --relative-to="$(dirname "$root$link")" "$root$path")" "$root$link"
+    fi
+  done
+rm -f "$root"/var/cache/apt/archives/*.deb
+
+# qemu -L looks up every absolute path in the sysroot first: its own /dev (device nodes made by
+# mmdebstrap: a /dev/ptmx there has no devpts beside it, so opening it fails with ENODEV), /proc,
+# /sys, /run and /tmp would shadow the live ones. A sysroot needs none of them.
+rm -rf "$root"/dev "$root"/proc "$root"/sys "$root"/run "$root"/tmp "$root"/var/tmp
 
 echo "$want" > "$tmp/.poolcap-sysroot"
 rm -rf "$SYSROOT"

@@ -42,6 +42,12 @@ namespace {
       if (write(report_fd, &n, sizeof n) != sizeof n) _exit(3);
     }
     if (close_after && seq + 1 == close_after) {
+      // Everything is committed before close begins (the test kills the writer inside close):
+      // the frames added since the last 5 ms commit would otherwise become durable only there.
+      if (w.commit(0, /*force=*/true)) {
+        uint64_t n = w.stats().frames;
+        if (write(report_fd, &n, sizeof n) != sizeof n) _exit(3);
+      }
       uint64_t closing = ~0ull;
       if (write(report_fd, &closing, sizeof closing) != sizeof closing) _exit(3);
       w.close();
