@@ -67,15 +67,28 @@ CleanupReport Cleaner::run(cv::Mat& fg_full, const cv::Mat& image, const cv::Mat
     cv::Mat bright = img_f > (background + cfg_.bubble_pixel_contrast);
     fg.setTo(0, bright.rowRange(y0, bright.rows));
   }
-  // 3. Morphology: opening removes speckle, closing fills pin holes along the body.
-  if (!open_k_.empty()) cv::morphologyEx(fg, fg, cv::MORPH_OPEN, open_k_);
-  if (!close_k_.empty()) cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, close_k_);
+  // 3. Morphology: opening removes speckle, closing fills pin holes along the body. Only within
+  // the box of what is foreground, grown by the same margin: what lies farther from every
+  // foreground pixel is background before and after, so the box gives exactly the whole mask's
+  // result (Cleanup.WorkingInTheForegroundsBoxEqualsTheWholeMask) at a fraction of the pixels
+  // (a swimmer is a tenth to a fifth of the water).
+  const cv::Rect fg_box = cv::boundingRect(fg);
+  const cv::Rect work = fg_box.empty()
+      ? cv::Rect()
+      : cv::Rect(fg_box.x - margin, fg_box.y - margin, fg_box.width + 2 * margin, fg_box.height + 2 * margin) &
+            cv::Rect(0, 0, fg.cols, fg.rows);
+  cv::Mat sub = fg(work);
+  if (!sub.empty()) {
+    if (!open_k_.empty()) cv::morphologyEx(sub, sub, cv::MORPH_OPEN, open_k_);
+    if (!close_k_.empty()) cv::morphologyEx(sub, sub, cv::MORPH_CLOSE, close_k_);
+  }
 
   // 4. Components (outer contours, 8-connected): small ones and bubble blobs go. Contours cost
   // a fraction of a full labelling pass on a sparse mask, and the rules only need area, box and
   // the pixels of the few small candidates.
   contours_.clear();
-  cv::findContours(fg, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, cv::Point(0, y0));
+  if (!sub.empty())
+    cv::findContours(sub, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, cv::Point(work.x, y0 + work.y));
   // (contours in full-frame coordinates: the bubble rings and the erasing below use the full mask)
   const int n = int(contours_.size());
   rep.components = n;
@@ -114,7 +127,7 @@ CleanupReport Cleaner::run(cv::Mat& fg_full, const cv::Mat& image, const cv::Mat
   }
   // The box is the union of the kept components' boxes (exactly the mask's: what is inside a
   // kept outer contour stays inside its box), with no scan of the mask.
-  const int count = cv::countNonZero(fg);
+  const int count = sub.empty() ? 0 : cv::countNonZero(sub);
   rep.fg_fraction = double(count) / double(fg_full.total());
   if (count == 0) rep.bbox = cv::Rect();
   return rep;

@@ -218,3 +218,43 @@ TEST(Cleanup, BubbleRingStopsAtTheSurface) {
   auto r0 = Cleaner(Config{}).run(whole, s.image, {}, {}, 0);
   EXPECT_EQ(r0.removed_bubbles, 0);
 }
+
+// The morphology runs in the foreground's box grown by the margin, not the whole mask: with the
+// component rules off, the result equals opening and closing the whole mask, for foreground
+// anywhere (touching the image's edges too) and any radii.
+TEST(Cleanup, WorkingInTheForegroundsBoxEqualsTheWholeMask) {
+  cv::RNG rng(17);
+  for (int radii = 0; radii < 3; ++radii) {
+    Config cfg;
+    cfg.open_radius = radii;
+    cfg.close_radius = 1 + 2 * radii;
+    cfg.min_area_fraction = 0.0;
+    cfg.remove_bubbles = false;
+    cfg.keep_largest_only = false;
+    for (int trial = 0; trial < 12; ++trial) {
+      cv::Mat fg(kProc, CV_8UC1, cv::Scalar(0));
+      const int w = rng.uniform(20, 300), h = rng.uniform(20, 200);
+      const int x = trial % 3 == 0 ? 0 : rng.uniform(0, kProc.width - w);  // at the left edge, or not
+      const int y = trial % 4 == 1 ? kProc.height - h : rng.uniform(0, kProc.height - h);
+      cv::Mat noise(h, w, CV_8UC1);
+      rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+      fg(cv::Rect(x, y, w, h)).setTo(255, noise > 180);
+      cv::Mat expect = fg.clone();
+      if (cfg.open_radius > 0)
+        cv::morphologyEx(expect, expect, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                         cv::Size(2 * cfg.open_radius + 1, 2 * cfg.open_radius + 1)));
+      cv::morphologyEx(expect, expect, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                       cv::Size(2 * cfg.close_radius + 1, 2 * cfg.close_radius + 1)));
+      cv::Mat image(kProc, CV_8UC1, cv::Scalar(120));
+      auto rep = Cleaner(cfg).run(fg, image, {}, {});
+      EXPECT_EQ(cv::countNonZero(fg != expect), 0) << "radii " << radii << " trial " << trial;
+      EXPECT_EQ(rep.bbox, cv::boundingRect(expect));
+    }
+  }
+  cv::Mat empty(kProc, CV_8UC1, cv::Scalar(0));
+  cv::Mat image(kProc, CV_8UC1, cv::Scalar(120));
+  auto rep = Cleaner(Config{}).run(empty, image, {}, {});
+  EXPECT_EQ(rep.components, 0);
+  EXPECT_EQ(rep.fg_fraction, 0.0);
+  EXPECT_TRUE(rep.bbox.empty());
+}
