@@ -478,7 +478,9 @@ TEST(Replay, ASignalInterruptsABlockedDequeue) {
     ASSERT_EQ(s.dq(b), 0);
     const pthread_t me = pthread_self();
     std::thread killer([me] {
-      usleep(100000);
+      // well inside the device's first 100 ms poll: at 100 ms the signal could land between two
+      // polls, where nothing is waiting to be interrupted (failed once in a qemu run)
+      usleep(30000);
       pthread_kill(me, SIGUSR1);
     });
     errno = 0;
