@@ -180,3 +180,9 @@ def test_a_segment_hidden_at_the_key_frame_takes_the_other_sides_shape():
     t = ((q - p0) @ (p1 - p0)) / np.sum((p1 - p0) ** 2)
     assert t.min() > -0.2 and t.max() < 1.2 and np.ptp(t) > 0.9
     assert np.array_equal(m.points[fr], seen.points[fr])  # the seen segments as they were
+    # hidden whole: the joints are known, so it is made the same way rather than refused
+    masks[fl][:] = False
+    whole = model_from_masks(prof, masks, **kw)
+    assert abs(len(whole.points[fl]) / len(whole.points[fr]) - 1) < 0.1
+    with pytest.raises(UserError, match="forearm_l"):
+        model_from_masks(prof, masks, complete=False, **kw)

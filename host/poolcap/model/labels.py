@@ -115,6 +115,14 @@ def add_joint_caps(prof: body.Profile, masks: list[np.ndarray], proximal: np.nda
     return out
 
 
+def _partner_seen(name: str, names: list[str], masks: list[np.ndarray]) -> bool:
+    """The other side's same segment has pixels."""
+    if name[-2:] not in ("_r", "_l"):
+        return False
+    other = name[:-2] + ("_l" if name.endswith("_r") else "_r")
+    return other in names and masks[names.index(other)].sum() >= 3
+
+
 def model_from_masks(prof: body.Profile, masks: list[np.ndarray], *, proximal=None, distal=None,
                      height_px: float | None = None, source: str = "labels", key_sequence: int = -1,
                      caps: bool = True, complete: bool = True) -> Model:
@@ -123,6 +131,10 @@ def model_from_masks(prof: body.Profile, masks: list[np.ndarray], *, proximal=No
     n = len(prof.segments)
     names = prof.names
     missing = [prof.segments[i].name for i in range(n) if masks[i].sum() < 3]
+    if complete and proximal is not None:
+        # with the joints known, a right or left segment hidden whole takes its partner's shape
+        # (below), as one hidden in part does
+        missing = [m for m in missing if not _partner_seen(m, names, masks)]
     if missing:
         raise UserError(f"body model: segment(s) {', '.join(missing)} are missing from the key frame's "
                         f"labels: every segment of the {prof.name} profile needs some pixels")
