@@ -136,7 +136,9 @@ class Tracker:
             self.p = replace(self.p, waist_stiffness_px_per_deg2=WAIST.get(rig.prof.name, 1.0))
         if self.p.coupled_range_deg is None:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
-        self.cover = np.zeros(self.shape, np.int16)
+        # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
+        # cover is scanned clear several times a frame: half of int16's bytes)
+        self.cover = np.zeros(self.shape, np.int8)
         # eq. 7's per-pixel cost (-1, 0, 1; int8: the searches read it at random points, and a quarter
         # of float32's size stays in cache), see _frame
         self._cost = np.zeros(self.shape, np.int8)
