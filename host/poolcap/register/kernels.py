@@ -138,36 +138,6 @@ def chain_joints(root_uv0, root_uv1, theta, parent, joint_off, order, J):
 
 
 @njit(cache=True, nogil=True)
-def cost_map_box(sil, valid, out, ov0, ov1, ou0, ou1, v0, v1, u0, u1):
-    """:func:`cost_map` inside the box rows v0:v1, columns u0:u1 only, what the last frame's box
-    (``ov0``...) holds outside it zeroed: no pose of this frame reaches outside its box, so the
-    rest of a persistent ``out`` stays 0. Branch-free, so that it vectorises."""
-    for v in range(ov0, ov1):
-        if v < v0 or v >= v1:
-            for u in range(ou0, ou1):
-                out[v, u] = 0
-        else:
-            for u in range(ou0, min(ou1, u0)):
-                out[v, u] = 0
-            for u in range(max(ou0, u1), ou1):
-                out[v, u] = 0
-    for v in range(v0, v1):
-        for u in range(u0, u1):
-            out[v, u] = np.int8(valid[v, u]) * (np.int8(1) - np.int8(2) * np.int8(sil[v, u]))
-
-
-@njit(cache=True, nogil=True)
-def count_on(sil, valid) -> int:
-    """|f|: silhouette pixels in the valid region (eq. 7's constant)."""
-    n = 0
-    h, w = sil.shape
-    for v in range(h):
-        for u in range(w):
-            n += np.int64(sil[v, u] & valid[v, u])
-    return n
-
-
-@njit(cache=True, nogil=True)
 def cost_map(sil, valid, out):
     """``out`` = 1 - 2 f where valid, else 0: eq. 7's per-pixel cost of covering a pixel."""
     h, w = sil.shape

@@ -345,7 +345,7 @@ class Tracker:
             st = self._last_front  # the last stats() call was at the final pose
         else:
             st = self.stats(sil, valid, root_uv, theta)
-        e = self.objective(cost, root_uv, theta) + float(K.count_on(sil, valid))
+        e = self.objective(cost, root_uv, theta) + float(np.count_nonzero(np.logical_and(sil, valid)))
         return PoseResult(root_uv, theta, e, st, refits, tuple(self._replaced))
 
     def _frame(self, sil, valid, root_uv):
@@ -356,8 +356,16 @@ class Tracker:
         self._set_box(root_uv)
         (v0, v1), (u0, u1) = ((b.start or 0, b.stop) for b in self._box)
         # the cost only where this frame's poses can reach, in a buffer kept across frames (a
-        # fresh full-frame map was a tenth of a frame's time, mostly first-touch page faults)
-        K.cost_map_box(sil, valid, self._cost, *old, v0, v1, u0, u1)
+        # fresh full-frame map was a tenth of a frame's time, mostly first-touch page faults):
+        # valid - 2 (sil & valid) is 1 - 2 f in the valid region and 0 outside, in three
+        # vectorised passes over int8 views (a numba loop over the bools did not vectorise: 3x slower)
+        if old != (v0, v1, u0, u1):
+            self._cost[old[0]:old[1], old[2]:old[3]] = 0
+        va = valid[v0:v1, u0:u1].view(np.int8)
+        dst = self._cost[v0:v1, u0:u1]
+        np.bitwise_and(sil[v0:v1, u0:u1].view(np.int8), va, out=dst)
+        np.left_shift(dst, 1, out=dst)
+        np.subtract(va, dst, out=dst)
         self._cost_box = (v0, v1, u0, u1)
         return sil, valid, self._cost, np.array(root_uv, float)
 
