@@ -169,33 +169,41 @@ def test_rotation_period_survives_swapped_arms_and_missed_passages():
     assert np.allclose(cycles.fill_missed_cycles(starts, None), starts)
 
 
+def _arms_in_opposition(seconds: float, period: float):
+    """Times at 120 fps and two arms turning once a period, half a turn apart."""
+    t = np.arange(0, seconds, 1 / 120)
+    right = -360.0 * t / period
+    return t, right, right + 180.0
+
+
+def _lost_each_cycle(t, arm, period, seen_share):
+    """``arm`` held where it was lost after the first ``seen_share`` of every cycle, and where."""
+    lost = (t % period) > seen_share * period
+    held = arm[np.searchsorted(t, (t // period) * period + seen_share * period).clip(0, len(t) - 1)]
+    return np.where(lost, held, arm), lost
+
+
 def test_rotation_period_survives_an_arm_lost_in_the_same_phase_of_every_cycle():
     from poolcap.kinematics import cycles
 
-    t = np.arange(0, 8.0, 1 / 120)
     T = 1.6
-    right = -360.0 * t / T
-    left = right + 180.0
+    t, right, left = _arms_in_opposition(8.0, T)
     # the far arm stuck where it was lost for 40 % of every cycle: the sum of the two angles then
     # repeats once per cycle, not twice, and alone would read half the stroke rate
-    lost = (t % T) > 0.6 * T
-    stuck = np.where(lost, left[np.searchsorted(t, (t // T) * T + 0.6 * T).clip(0, len(t) - 1)], left)
+    stuck, _ = _lost_each_cycle(t, left, T, 0.6)
     assert abs(cycles.rotation_period(t, [right, stuck]) - T) < 0.03
 
 
 def test_rotation_period_leaves_out_the_gap_filled_frames():
     from poolcap.kinematics import cycles
 
-    t = np.arange(0, 7.3, 1 / 120)
     T = 1.7
-    right = -360.0 * t / T
-    left = right + 180.0
+    t, right, left = _arms_in_opposition(7.3, T)
     # the demo's recording: the far arm filled in 60 % of every cycle, the near arm lost (and
     # held where it was lost) for 3 s at a stretch; both flagged as filled
-    far_lost = (t % T) > 0.4 * T
+    l_, far_lost = _lost_each_cycle(t, left, T, 0.4)
     near_lost = (t > 2.0) & (t < 5.0)
     r = np.where(near_lost, right[np.searchsorted(t, 2.0)], right)
-    l_ = np.where(far_lost, left[np.searchsorted(t, (t // T) * T + 0.4 * T).clip(0, len(t) - 1)], left)
     assert abs(cycles.rotation_period(t, [r, l_], measured=[~near_lost, ~far_lost]) - T) < 0.03
     # every frame taken as measured, the held arm reads a period off by more than a quarter
     assert abs(cycles.rotation_period(t, [r, l_]) / T - 1) > 0.25

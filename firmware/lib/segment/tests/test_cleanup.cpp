@@ -22,6 +22,14 @@ struct Scene {
 
 bool set_at(const cv::Mat& m, cv::Point p) { return m.at<uint8_t>(p) != 0; }
 
+// Morphology radii from small to large: opening 0, 1, 2 with closing 1, 3, 5.
+Config with_radii(int radii) {
+  Config cfg;
+  cfg.open_radius = radii;
+  cfg.close_radius = 1 + 2 * radii;
+  return cfg;
+}
+
 Scene body() {
   Scene s;
   cv::ellipse(s.image, {320, 200}, {120, 25}, 0, 0, 360, cv::Scalar(40), -1);
@@ -141,9 +149,7 @@ TEST(Surface, DetectsABrightSurfaceBandAndRefusesAFlatImage) {
 TEST(Cleanup, SkippingTheRowsAboveTheModelGivesTheSameResult) {
   cv::RNG rng(5);
   for (int radii = 0; radii < 3; ++radii) {
-    Config cfg;
-    cfg.open_radius = radii;
-    cfg.close_radius = 1 + 2 * radii;
+    const Config cfg = with_radii(radii);
     for (int trial = 0; trial < 8; ++trial) {
       const int top = 60 + 10 * trial;
       Scene s = body();
@@ -225,9 +231,7 @@ TEST(Cleanup, BubbleRingStopsAtTheSurface) {
 TEST(Cleanup, WorkingInTheForegroundsBoxEqualsTheWholeMask) {
   cv::RNG rng(17);
   for (int radii = 0; radii < 3; ++radii) {
-    Config cfg;
-    cfg.open_radius = radii;
-    cfg.close_radius = 1 + 2 * radii;
+    Config cfg = with_radii(radii);
     cfg.min_area_fraction = 0.0;
     cfg.remove_bubbles = false;
     cfg.keep_largest_only = false;
