@@ -153,6 +153,18 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
     return theta, swapped
 
 
+def relabel(a: np.ndarray, exchanged: np.ndarray, prof: body.Profile, *, first_only: bool) -> np.ndarray:
+    """A per-segment array (F, S, ...) with each limb pair's labels exchanged where ``exchanged``
+    (F, n_pairs): whole limbs (:func:`identify`) or only their first segments
+    (:func:`untangle_crossings`)."""
+    a = np.array(a, copy=True)
+    for k, (R, L) in enumerate(limb_pairs(prof)):
+        rows = np.nonzero(exchanged[:, k])[0]
+        r, l_ = ([R[0]], [L[0]]) if first_only else (R, L)
+        a[np.ix_(rows, r)], a[np.ix_(rows, l_)] = a[np.ix_(rows, l_)], a[np.ix_(rows, r)]
+    return a
+
+
 def _pair_values(theta, i, R, L, swapped: bool) -> np.ndarray:
     """Angles of (right limb, left limb) at frame i under a labelling."""
     return np.concatenate([theta[i, L], theta[i, R]]) if swapped else np.concatenate([theta[i, R], theta[i, L]])

@@ -21,7 +21,7 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import load_npz, save_npz, write_angles_csv
-    from .sides import identify, limb_pairs, untangle_crossings
+    from .sides import identify, relabel, untangle_crossings
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
     prof = body.profile(str(reg["profile"]))
@@ -29,28 +29,23 @@ def run(ctx) -> None:
     per_segment = ("under_water", "fit", "exposed", "confidence", "above_water", "occluded", "proximal_uv", "distal_uv")
     key_frame = int(reg["key_index"])
 
-    def relabel(exchanged, first_only):
+    def follow(exchanged, first_only):
         # every per-segment array follows its limb's new label (the fill stage recomputes the
         # joint positions from the angles)
-        for k, (R, L) in enumerate(limb_pairs(prof)):
-            rows = np.nonzero(exchanged[:, k])[0]
-            r, l_ = ([R[0]], [L[0]]) if first_only else (R, L)
-            for name in per_segment:
-                a = out[name].copy()
-                a[np.ix_(rows, r)], a[np.ix_(rows, l_)] = out[name][np.ix_(rows, l_)], out[name][np.ix_(rows, r)]
-                out[name] = a
+        for name in per_segment:
+            out[name] = relabel(out[name], exchanged, prof, first_only=first_only)
 
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
     theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
                               margin_deg=float(ctx.params.get("margin_deg", 2.0)))
-    relabel(swapped, False)
+    follow(swapped, False)
     crossed = np.zeros_like(swapped)
     if ctx.params.get("crossings", True):
         seen = ~(out["above_water"] | out["occluded"]) & np.isfinite(theta)
         theta, crossed = untangle_crossings(theta, seen, prof, key_index=key_frame,
                                             near_deg=float(ctx.params.get("crossing_near_deg", 6.0)))
-        relabel(crossed, True)
+        follow(crossed, True)
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed

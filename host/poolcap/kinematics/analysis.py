@@ -124,7 +124,9 @@ def _uniform(track: Track, dt: float) -> Track:
     grid = t[0] + dt * np.arange(n)
     if n == len(t) and np.allclose(t, grid, atol=0.25 * dt):
         return track
-    nearest = np.abs(grid[:, None] - t[None, :]).argmin(axis=1) if n * len(t) < 4e7 else np.searchsorted(t, grid).clip(0, len(t) - 1)
+    # the nearest frame of each grid time: the one after it or the one before
+    after = np.searchsorted(t, grid).clip(1, len(t) - 1)
+    nearest = np.where(np.abs(t[after] - grid) < np.abs(t[after - 1] - grid), after, after - 1)
     present = np.abs(t[nearest] - grid) < 0.25 * dt
 
     def interp(x):

@@ -64,14 +64,14 @@ def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
     from ..fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz
-    from ..sides import identify, untangle_crossings
+    from ..sides import identify, relabel, untangle_crossings
 
     prof = body.profile(scene.profile)
     flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta) | (reg.confidence < MIN_CONFIDENCE)
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
-    flagged = _relabel(flagged, swapped, prof, whole_limbs=True)
+    flagged = relabel(flagged, swapped, prof, first_only=False)
     theta, crossed = untangle_crossings(theta, ~flagged, prof, key_index=k)
-    flagged = _relabel(flagged, crossed, prof, whole_limbs=False)
+    flagged = relabel(flagged, crossed, prof, first_only=True)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     return fill_angles(theta, flagged, fps=scene.fps, unit_hz=time_unit_hz(prof.name)).theta
@@ -79,19 +79,6 @@ def finish(reg, scene, k: int):
 
 OUTLIERS = True  # as the fill stage does by default
 
-
-def _relabel(a: np.ndarray, exchanged: np.ndarray, prof, *, whole_limbs: bool) -> np.ndarray:
-    """A per-segment array (F, S, ...) with each limb pair's labels exchanged where
-    ``exchanged`` (F, n_pairs): whole limbs (:func:`poolcap.sides.identify`) or their first
-    segments (:func:`poolcap.sides.untangle_crossings`)."""
-    from ..sides import limb_pairs
-
-    a = a.copy()
-    for k, (R, L) in enumerate(limb_pairs(prof)):
-        rows = np.nonzero(exchanged[:, k])[0]
-        r, l_ = (R, L) if whole_limbs else ([R[0]], [L[0]])
-        a[np.ix_(rows, r)], a[np.ix_(rows, l_)] = a[np.ix_(rows, l_)], a[np.ix_(rows, r)]
-    return a
 
 
 def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None, params: dict | None = None):
