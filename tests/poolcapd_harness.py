@@ -128,13 +128,15 @@ class Daemon:
         self._log.close()
         return self.proc.returncode
 
-    def kill(self) -> int:
-        """SIGKILL: what a power cut does to the process (the page cache survives, see session.md)."""
+    def kill(self) -> tuple[int, int]:
+        """SIGKILL: what a power cut does to the process (the page cache survives, see session.md).
+        Returns the monotonic times just before the signal and once the process is gone: on a busy
+        machine it may still receive a frame between the two."""
         t = time.monotonic_ns()
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
         self._log.close()
-        return t
+        return t, time.monotonic_ns()
 
     def log(self) -> str:
         try:

@@ -41,9 +41,10 @@ def test_sigkill_mid_recording_recovers_with_at_most_half_a_second_lost(build_di
         frames = list(s.frames())
         assert len(frames) > 0
         last = frames[-1].receive_ns
-        lost_s = (killed_at - last) / 1e9
+        signalled, gone = killed_at
+        lost_s = (signalled - last) / 1e9
         print(f"\nkilled {name}: {len(frames)} frames kept, last received {lost_s * 1000:.0f} ms before the kill")
-        assert 0 <= lost_s <= 0.5
+        assert last <= gone and lost_s <= 0.5  # nothing after the process died; at most 0.5 s before the signal lost
         seqs = np.array([f.sequence for f in frames])
         assert np.all(np.diff(seqs) > 0)
         # Every sequence up to the last kept frame is a frame or accounted for by an event (an
