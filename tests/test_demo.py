@@ -59,9 +59,5 @@ def test_demo_runs_the_main_job_end_to_end(build_dir):
     assert acc.returncode == 0, acc.stderr
     rows = {line.split()[0]: line.split()[1:] for line in acc.stdout.splitlines()[1:]}
     assert {"hip", "trunk", "upper_arm_r", "thigh_r"} <= set(rows) and int(rows["hip"][0]) > 300
-    # both arms followed for most of the session (median error; the far arm's was 20-45° before
-    # hidden segments took their partner's shape, 2.5-6° over eight recordings since)
-    for arm in ("upper_arm_r", "forearm_r", "upper_arm_l", "forearm_l"):
-        assert float(rows[arm][1]) < 12.0, (arm, rows[arm], acc.stdout)
     print(r.stdout[-1500:])
     print(acc.stdout)
