@@ -163,10 +163,14 @@ const std::vector<Key>& keys() {
        c.camera.fps = x;
        return "";
      }},
-    {"camera", "buffers", "8", "mmap buffers queued to the driver (more absorbs scheduling jitter)",
+    {"camera", "buffers", "auto", "buffers queued to the driver, or auto: 125 ms of frames (15 at 120 fps)",
      [](Config& c, const std::string& v) -> std::string {
+       if (v == "auto") {
+         c.camera.buffers = 0;
+         return "";
+       }
        long long x;
-       if (!parse_long(v, &x) || x < 2 || x > 32) return "'" + v + "' is not a whole number in 2..32";
+       if (!parse_long(v, &x) || x < 2 || x > 32) return "'" + v + "' is not auto or a whole number in 2..32";
        c.camera.buffers = unsigned(x);
        return "";
      }},

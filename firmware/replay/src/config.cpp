@@ -103,6 +103,7 @@ Config Config::from_env() {
   std::string back = env("POOLCAP_REPLAY_RETURN_AFTER_MS");
   if (!back.empty()) c.return_after_ms = int64_t(number("POOLCAP_REPLAY_RETURN_AFTER_MS", back, "milliseconds"));
   c.verbose = env("POOLCAP_REPLAY_VERBOSE") == "1";
+  c.drop_log = env("POOLCAP_REPLAY_DROP_LOG");
   return c;
 }
 

@@ -38,6 +38,7 @@ struct Config {
   int64_t vanish_after = -1;           // POOLCAP_REPLAY_VANISH_AFTER = N frames delivered
   int64_t return_after_ms = -1;        // POOLCAP_REPLAY_RETURN_AFTER_MS = MS after vanishing, plugged back in
   bool verbose = false;                // POOLCAP_REPLAY_VERBOSE = 1
+  std::string drop_log;                // POOLCAP_REPLAY_DROP_LOG = FILE: one line per frame lost for want of a buffer
   unsigned minor = 0;                  // N of /dev/videoN
 
   // Throws std::invalid_argument naming the variable and what to write instead.

@@ -130,6 +130,7 @@ class Device {
   // frame production
   void pacer_main();
   void produce_ready(int64_t now);  // unpaced: fill every queued buffer now
+  void log_drop(const Frame& f, int64_t now);
   void produce(const Frame& f, int64_t now);
   void vanish();
   void signal(FileHandle& fh);
@@ -157,6 +158,7 @@ class Device {
   std::deque<uint32_t> queued_, done_;
   bool streaming_ = false;
   int64_t hold_until_ = 0;  // no frame before this (a stall)
+  int64_t last_qbuf_ns_ = 0;  // when the client last queued a buffer (for the drop log)
   Stats stats_;
   std::atomic<bool> vanished_{false};
   bool vanish_pending_ = false;  // unplugged once the client has dequeued what it was given

@@ -204,6 +204,7 @@ int Device::qbuf(FileHandle& fh, v4l2_buffer& b) {
   x.last.timestamp = {0, 0};
   x.last.flags = ts_flags_;
   queued_.push_back(x.index);
+  last_qbuf_ns_ = monotonic_ns();
   fill_buffer_info(x, b);
   if (streaming_ && cfg_.pacing == Pacing::Unpaced) {
     const int64_t now = monotonic_ns();
@@ -319,6 +320,7 @@ void Device::produce(const Frame& f, int64_t now) {
   }
   if (queued_.empty()) {  // the client had no buffer queued: the driver drops the frame
     stats_.dropped_no_buffer++;
+    log_drop(f, now);
     return;
   }
   Buffer& b = buffers_[queued_.front()];
@@ -348,6 +350,19 @@ void Device::produce(const Frame& f, int64_t now) {
   stats_.delivered++;
   signal_owner();
   cv_.notify_all();
+}
+
+// POOLCAP_REPLAY_DROP_LOG: who was late when a frame was lost. The client, if it had not queued a
+// buffer for longer than its queue lasts; this thread as well, if it produced the frame well after
+// it was due (then the whole process, or the machine, was not running). One line per frame:
+//   t_ms=<CLOCK_MONOTONIC> sequence=<N> client_idle_ms=<since the last QBUF> late_ms=<after due> waiting=<filled, not dequeued>
+void Device::log_drop(const Frame& f, int64_t now) {
+  if (cfg_.drop_log.empty()) return;
+  FILE* out = std::fopen(cfg_.drop_log.c_str(), "a");
+  if (!out) return;  // a diagnostic: never a reason to fail the stream
+  std::fprintf(out, "t_ms=%.3f sequence=%u client_idle_ms=%.3f late_ms=%.3f waiting=%zu\n", now / 1e6, f.sequence,
+               last_qbuf_ns_ ? (now - last_qbuf_ns_) / 1e6 : -1.0, f.due_ns ? (now - f.due_ns) / 1e6 : 0.0, done_.size());
+  std::fclose(out);
 }
 
 void Device::pacer_main() {

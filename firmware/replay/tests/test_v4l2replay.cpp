@@ -55,7 +55,8 @@ void in_child(const std::map<std::string, std::string>& env, const std::function
   if (pid == 0) {
     alarm(30);
     for (const char* k : {"POOLCAP_REPLAY_PACE", "POOLCAP_REPLAY_LOOP", "POOLCAP_REPLAY_DROP", "POOLCAP_REPLAY_CORRUPT",
-                          "POOLCAP_REPLAY_STALL", "POOLCAP_REPLAY_VANISH_AFTER", "POOLCAP_REPLAY_CLOCK"})
+                          "POOLCAP_REPLAY_STALL", "POOLCAP_REPLAY_VANISH_AFTER", "POOLCAP_REPLAY_CLOCK",
+                          "POOLCAP_REPLAY_DROP_LOG"})
       unsetenv(k);
     for (const auto& [k, v] : env) setenv(k.c_str(), v.c_str(), 1);
     body();
@@ -439,6 +440,55 @@ TEST(Replay, StarvedClientLosesFramesAsWithARealCamera) {
     ASSERT_EQ(s.dq(b), 0);
     EXPECT_GE(b.sequence, 6u);
   });
+}
+
+// The drop log says who was late: here the client, idle for longer than its one buffer lasts, with
+// the replay thread on time. One line per lost frame, their sequences the gap's.
+TEST(Replay, DropLogNamesTheLostFramesAndTheIdleClient) {
+  char path[] = "/tmp/replay-droplog-XXXXXX";
+  int tmp = mkstemp(path);
+  ASSERT_GE(tmp, 0);
+  close(tmp);
+  in_child({{"POOLCAP_REPLAY_PACE", "timestamps"}, {"POOLCAP_REPLAY_LOOP", "1"}, {"POOLCAP_REPLAY_DROP_LOG", path}}, [] {
+    int fd = open(kDev, O_RDWR);
+    Stream s(fd, 1);
+    EXPECT_EQ(s.queue(0), 0);
+    ASSERT_EQ(s.on(), 0);
+    v4l2_buffer b;
+    ASSERT_EQ(s.dq(b), 0);
+    usleep(60000);
+    s.queue(b.index);
+    ASSERT_EQ(s.dq(b), 0);
+    std::printf("resumed at sequence %u\n", b.sequence);
+    uint32_t t = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    xioctl(fd, VIDIOC_STREAMOFF, &t);
+    close(fd);
+    // the frames between 0 and the one delivered after the pause are the log's
+    std::ifstream in(getenv("POOLCAP_REPLAY_DROP_LOG"));
+    std::string line;
+    std::vector<uint32_t> seqs;
+    double idle_max = 0, late_max = 0;
+    while (std::getline(in, line)) {
+      unsigned seq;
+      double t_ms, idle, late;
+      size_t waiting;
+      ASSERT_EQ(std::sscanf(line.c_str(), "t_ms=%lf sequence=%u client_idle_ms=%lf late_ms=%lf waiting=%zu", &t_ms,
+                            &seq, &idle, &late, &waiting), 5)
+          << line;
+      seqs.push_back(seq);
+      idle_max = std::max(idle_max, idle);
+      late_max = std::max(late_max, late);
+    }
+    ASSERT_FALSE(seqs.empty());
+    EXPECT_EQ(seqs.front(), 1u);
+    EXPECT_EQ(seqs.back(), b.sequence - 1);
+    for (size_t i = 1; i < seqs.size(); ++i) EXPECT_GT(seqs[i], seqs[i - 1]);
+    EXPECT_GE(seqs.size(), size_t(b.sequence - 2));  // the test recording has a gap of its own at 3
+    EXPECT_GT(idle_max, 30.0);       // no buffer queued for most of the pause
+    EXPECT_LT(late_max, idle_max);   // every lost frame fell due after the client's last QBUF
+    EXPECT_GE(late_max, 0.0);
+  });
+  unlink(path);
 }
 
 TEST(Replay, StreamoffWakesABlockedDequeue) {

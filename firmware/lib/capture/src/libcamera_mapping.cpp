@@ -43,7 +43,7 @@ bool plan_libcamera(const CaptureSettings& s, uint32_t lw, uint32_t lh, Libcamer
     p->awb_enable = false;
     p->colour_temperature_k = s.white_balance_k;
   }
-  p->buffer_count = std::max(2u, s.buffers);
+  p->buffer_count = queue_buffers(s);
   return true;
 }
 

@@ -293,7 +293,7 @@ class V4l2Capture final : public Capture {
 
   int map_buffers() {
     v4l2_requestbuffers req{};
-    req.count = std::max(2u, s_.buffers);
+    req.count = queue_buffers(s_);
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     req.memory = V4L2_MEMORY_MMAP;
     if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return fail("VIDIOC_REQBUFS");

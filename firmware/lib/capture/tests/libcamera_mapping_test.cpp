@@ -83,3 +83,28 @@ TEST(RequestBook, OutOfOrderCompletionIsNoticed) {
   b.completed(0, 2);
   EXPECT_EQ(b.out_of_order(), 1u);
 }
+
+// The driver's queue is sized in time (capture.h): the same slack at every frame rate.
+TEST(QueueBuffers, AutoGivesAnEighthOfASecondOfFrames) {
+  CaptureSettings s;
+  s.fps = 120;
+  EXPECT_EQ(queue_buffers(s), 15u);
+  s.fps = 60;
+  EXPECT_EQ(queue_buffers(s), 8u);
+  s.fps = 25;  // a slow camera still gets a few
+  EXPECT_EQ(queue_buffers(s), 4u);
+  s.fps = 1000;  // VIDEO_MAX_FRAME
+  EXPECT_EQ(queue_buffers(s), 32u);
+  s.buffers = 6;  // a configured count is kept
+  EXPECT_EQ(queue_buffers(s), 6u);
+  s.buffers = 1;  // streaming needs two
+  EXPECT_EQ(queue_buffers(s), 2u);
+}
+
+TEST(LibcameraPlan, RequestsFollowTheFrameRate) {
+  CaptureSettings s;
+  LibcameraPlan p;
+  std::string err;
+  ASSERT_TRUE(plan_libcamera(s, 640, 360, &p, &err)) << err;
+  EXPECT_EQ(p.buffer_count, 15u);  // 120 fps
+}

@@ -89,6 +89,7 @@ def baseline(build: Path, stem: Path, naive_frames: int = 300) -> dict[str, str]
 def daemon_run(build: Path, stem: Path, model: str, seconds: float, size: str, fps: int,
                overrides: list[str]) -> dict[str, float]:
     from poolcapd_harness import Daemon, write_config
+    from stall_probe import StallProbe, attribute, read_drop_log, write_evidence
 
     w = int(size.split("x")[0])
     surface = f"0,{water_y(stem)} {w - 1},{water_y(stem)}"
@@ -101,19 +102,28 @@ def daemon_run(build: Path, stem: Path, model: str, seconds: float, size: str, f
     with tempfile.TemporaryDirectory(prefix="bench-capture-") as tmp:
         root = Path(tmp)
         conf = write_config(root / "poolcapd.conf", root, **sections)
-        d = Daemon(build, root, stem.with_suffix(".v4l2rec"), conf, pace="timestamps", loop="1")
+        drop_log = root / "replay-drops.log"
+        d = Daemon(build, root, stem.with_suffix(".v4l2rec"), conf, pace="timestamps", loop="1",
+                   drop_log=str(drop_log))
         try:
             d.wait_camera()
             time.sleep(2.0)  # past warm-up, the pre-trigger ring full
             d.ctl("start", "--athlete", "bench")
-            s0, c0, t0 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
-            th0 = thread_cpu_s(d.proc.pid)
-            time.sleep(seconds)
-            s1, c1, t1 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
-            th1 = thread_cpu_s(d.proc.pid)
+            with StallProbe() as probe:
+                s0, c0, t0 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
+                th0 = thread_cpu_s(d.proc.pid)
+                time.sleep(seconds)
+                s1, c1, t1 = d.ctl("status"), proc_cpu_s(d.proc.pid), time.monotonic()
+                th1 = thread_cpu_s(d.proc.pid)
             d.ctl("stop")
         finally:
             d.stop()
+        drops = read_drop_log(drop_log)
+        causes = attribute(drops, probe, (t0 * 1e3, t1 * 1e3))
+        if causes["unexplained"]:
+            evidence = build / "bench-capture" / f"drops-{stem.name}-{model}.txt"
+            write_evidence(evidence, drops, probe)
+            causes["evidence"] = str(evidence)
     frames = s1["frames_in"] - s0["frames_in"]
     losses = {k: s1[k] - s0[k] for k in ("drops", "overruns", "not_segmented")}
     lost = losses["drops"] + losses["not_segmented"]  # drops = sequence gaps + overruns (engine.cpp)
@@ -130,7 +140,12 @@ def daemon_run(build: Path, stem: Path, model: str, seconds: float, size: str, f
     threads = {f"thread_{k}": round(1e3 * (th1.get(k, 0.0) - v) / max(1, segmented), 3) for k, v in th0.items()}
     return {"fps_in": frames / (t1 - t0), "fps_out": segmented / (t1 - t0), "dropped": lost,
             "cpu_ms": 1e3 * (c1 - c0) / max(1, segmented), "stages": {**ms, **losses, **threads},
-            "camera_ms": threads.get("thread_camera", 0.0), "via": "poolcapd"}
+            "camera_ms": threads.get("thread_camera", 0.0), "via": "poolcapd", "causes": causes,
+            "buffers": overrides_value(overrides, "camera.buffers", "auto")}
+
+
+def overrides_value(overrides: list[str], key: str, default: str) -> str:
+    return next((o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0] == key), default)
 
 
 def library_run(build: Path, stem: Path, model: str, seconds: float, fps: int) -> dict[str, float]:
@@ -186,9 +201,20 @@ def main() -> int:
               f"{0.5 * (float(base['floor_needed_ms']) + float(after['floor_needed_ms'])):.3f} "
               f"naive_ms={naive:.3f} process_cpu_ms_per_frame={r['cpu_ms']:.3f} "
               f"floor_ratio_with_camera_standin={r['cpu_ms'] / floor:.2f}")
+        if "causes" in r:
+            # Frames the replay device lost for want of a queued buffer, and how many of them
+            # the machine's own stalls explain (stall_probe.py): the daemon's capture thread was
+            # idle through a gap in which a higher-priority probe could not run either.
+            c = r["causes"]
+            print(f"drops-{name}: buffers={r['buffers']} lost_for_want_of_a_buffer={c['lost_for_want_of_a_buffer']} "
+                  f"in_machine_stalls={c['in_machine_stalls']} machine_stalls_over_20ms={c['machine_stalls']} "
+                  f"machine_stall_max_ms={c['machine_stall_max_ms']:.0f}"
+                  + (f" (the other {len(c['unexplained'])}, beside the machine's stalls: {c['evidence']})"
+                     if c["unexplained"] else ""))
         print(f"{name}: fps_in={r['fps_in']:.1f} fps_out={r['fps_out']:.1f} dropped={r['dropped']} "
               f"cpu_ms_per_frame={ours:.3f} floor_ratio={ours / floor:.2f} "
-              f"naive_ratio={naive / ours:.2f} camera_standin_ms={cam:.3f} model={model} "
+              f"naive_ratio={naive / ours:.2f} camera_standin_ms={cam:.3f} "
+              f"dropped_in_machine_stalls={r['causes']['in_machine_stalls'] if 'causes' in r else 'na'} model={model} "
               f"source={base['source']}@{fps} via={r['via']}", flush=True)
     return 0
 

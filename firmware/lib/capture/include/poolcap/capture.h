@@ -19,11 +19,24 @@ struct CaptureSettings {
   uint32_t width = 1280;
   uint32_t height = 720;
   double fps = 120.0;
-  unsigned buffers = 8;       // mmap buffers queued to the driver
+  unsigned buffers = 0;       // buffers queued to the driver; 0: queue_buffers() from the frame rate
   int exposure_us = -1;       // manual shutter in µs (-1: auto). Short shutters stop motion blur.
   int gain = -1;              // manual analogue gain in the camera's units (-1: auto)
   int white_balance_k = -1;   // manual white balance in kelvin (-1: auto)
 };
+
+// How much the capture thread may be late before the driver drops a frame: the queued buffers'
+// worth of time. A count fixed for 30 fps gives 120 fps a quarter of the slack; on a loaded board
+// the thread is descheduled for tens of ms at a time (the replay bench measured stalls of the whole
+// machine of 60-160 ms), so the default is set in time: 125 ms of frames, 4..32 buffers
+// (VIDEO_MAX_FRAME is 32). At 120 fps that is 15 buffers, about 27 MB of 1280x720 MJPEG buffers.
+constexpr double kQueueSeconds = 0.125;
+inline unsigned queue_buffers(const CaptureSettings& s) {
+  if (s.buffers) return s.buffers < 2 ? 2u : s.buffers;
+  const double n = s.fps * kQueueSeconds;
+  const unsigned want = n >= 32 ? 32u : unsigned(n + 0.999);
+  return want < 4 ? 4u : want;
+}
 
 // What the driver agreed to (it may differ from the settings; the caller decides if that is fatal).
 struct StreamFormat {
