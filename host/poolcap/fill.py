@@ -10,8 +10,15 @@ frames as the abscissa, 0.8 hardly smooths: a gap's ends, where the segment is a
 lost, set its slopes and the spline swings through the gap (rendered scenes, 9 front crawl and
 6 butterfly renderings, mean RMSE: front crawl feet 4.4 / 3.5 -> 2.8 / 3.2°, butterfly foot 3.0 ->
 2.2°, nothing worse; make bench-register). ``fps=None`` keeps frames as the abscissa. Filled values are
-marked; measured values are kept as they are unless ``smooth_measured`` asks for the spline
-everywhere.
+marked.
+
+The measured frames take the spline's value too (``SMOOTH_MEASURED``): the thesis validated "the
+smoothed rotation angle obtained from the image matching process" (2.3), and the registration's
+frame-to-frame error is noise the spline removes — rendered scenes (3 front crawl, 3 butterfly, jog,
+sprint; make bench-register), mean RMSE raw -> smoothed: butterfly hip 2.20 -> 1.89°, forearm
+2.34 -> 1.80°; front crawl upper arms 2.65 / 2.01 -> 2.23 / 1.59°, forearms 3.84 / 2.12 -> 3.47 /
+1.77°; jog foot 4.01 -> 3.77°; every segment of every scene lower. A stroke's fast swing keeps its
+amplitude (``test_smoothing_the_measured_frames_removes_noise_not_the_stroke``).
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ class Filled:
 # background (confidence ~0.3) and its angle is the prior's guess. Measured on the rendered scenes
 # (make bench-register): front crawl feet 11.1° / 5.4° -> 2.4° / 2.7° RMSE, nothing else worse.
 MIN_CONFIDENCE = 0.5
+SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
 TIME_UNIT_HZ = 30.0  # the abscissa's unit for p: 1/30 s (see the module's docstring)
 # running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as
 # a swimmer's would cost: sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at 1/30 s)
@@ -53,7 +61,7 @@ def time_unit_hz(profile: str) -> float:
     return TIME_UNIT_HZ_BY_PROFILE.get(profile, TIME_UNIT_HZ)
 
 
-def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = False,
+def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = SMOOTH_MEASURED,
                 max_gap: int | None = None, fps: float | None = None, unit_hz: float = TIME_UNIT_HZ,
                 turning: list[int] | None = None) -> Filled:
     """Fill the flagged frames of every column of ``theta`` (F, S) from the others.
@@ -63,6 +71,7 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
     theta : (F, S) continuous angles (not wrapped: arms turn through whole circles).
     flagged : (F, S) bool, True where the angle was not measured (above water, occluded).
     p : csaps smoothing parameter in (0, 1]; 1 interpolates, 0 is the least-squares line.
+    smooth_measured : the measured frames take the spline's value too (else they are kept).
     max_gap : longest run of flagged frames to fill (None: any); longer runs stay NaN and are
         reported as missing.
     turning : columns of segments that turn whole circles in one direction (front crawl and
@@ -106,7 +115,8 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
                     missing[a:b, s] = True
                     out[a:b, s] = np.nan
         outside = (x < lo) | (x > hi)
-        est[outside] = np.interp(x[outside], x[good], theta[good, s])  # hold the end values
+        ends = est[good] if smooth_measured else theta[good, s]
+        est[outside] = np.interp(x[outside], x[good], ends)  # hold the end values
         out[target, s] = est[target]
         filled[target, s] = True
         if smooth_measured:

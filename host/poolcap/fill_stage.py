@@ -1,7 +1,8 @@
 """Analysis stage ``fill``: smoothing-spline gap filling (thesis 2.4, csaps p = 0.8), and the
 motion the later stages read.
 
-Parameters (section ``[fill]``): ``p`` (0.8), ``smooth_measured`` (false), ``max_gap_s``
+Parameters (section ``[fill]``): ``p`` (0.8), ``smooth_measured`` (true: the measured frames are
+smoothed too, as the thesis's validated angles were; `fill.SMOOTH_MEASURED`), ``max_gap_s``
 (longest gap filled, default 2 s), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
@@ -24,7 +25,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz, turning_segments
+    from .fill import MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, outliers, time_unit_hz, turning_segments
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -42,7 +43,7 @@ def run(ctx) -> None:
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
-    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", False)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
+    res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", SMOOTH_MEASURED)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
                       turning=turning_segments(prof),
                       max_gap=max_gap)
     theta = res.theta

@@ -16,7 +16,7 @@ def test_fills_flagged_frames_from_the_measured_ones():
     flagged[200:240, 1] = True  # the arm above the water for a third of a second
     theta = truth.copy()
     theta[flagged] = 999.0  # whatever registration said there is not used
-    res = fill_angles(theta, flagged)
+    res = fill_angles(theta, flagged, smooth_measured=False)
     assert np.array_equal(res.filled, flagged)
     assert np.abs(res.theta[flagged[:, 0], 0] - truth[flagged[:, 0], 0]).max() < 3.0
     assert np.abs(res.theta[flagged[:, 1], 1] - truth[flagged[:, 1], 1]).max() < 1.0
@@ -30,13 +30,40 @@ def test_same_spline_as_csaps_at_p():
     flagged = np.zeros((120, 1), bool)
     flagged[::7] = True
     for p in (0.8, 0.3):
-        res = fill_angles(y, flagged, p=p)
+        res = fill_angles(y, flagged, p=p, smooth_measured=False)
         ref = csaps(x[~flagged[:, 0]], y[~flagged[:, 0], 0], smooth=p)(x)
         inner = flagged[:, 0] & (x > 0) & (x < 119)  # beyond the measured ends the end value is held
         assert np.allclose(res.theta[inner, 0], ref[inner])
         assert res.theta[0, 0] == y[1, 0]
     res = fill_angles(y, flagged, p=0.8, smooth_measured=True)
     assert not np.allclose(res.theta[~flagged], y[~flagged])
+    ref = csaps(x[~flagged[:, 0]], y[~flagged[:, 0], 0], smooth=0.8)(x)
+    assert np.allclose(res.theta[1:-1, 0], ref[1:-1])  # the same spline, measured frames too
+    assert np.array_equal(res.filled, flagged)  # ... but only the flagged ones count as filled
+
+
+def test_smoothing_the_measured_frames_removes_noise_not_the_stroke():
+    # the default: a registration's frame-to-frame noise (1.5°) on a front crawl arm's fast swing
+    # (0.6 strokes/s, 120° peak to peak, up to 4°/frame at 120 fps): the smoothed angle is nearer
+    # the truth, and the swing's amplitude is kept
+    rng = np.random.default_rng(5)
+    fps = 120.0
+    t = np.arange(600) / fps
+    truth = 60.0 * np.sin(2 * np.pi * 0.6 * t) + 40.0 * np.sin(2 * np.pi * 1.8 * t + 1.0)
+    theta = (truth + rng.normal(0.0, 1.5, t.size))[:, None]
+    flagged = np.zeros_like(theta, bool)
+    flagged[300:330] = True
+    res = fill_angles(theta, flagged, fps=fps)
+    rms = lambda e: float(np.sqrt(np.mean(e ** 2)))
+    m = ~flagged[:, 0]
+    raw_err = rms(theta[m, 0] - truth[m])
+    smooth_err = rms(res.theta[m, 0] - truth[m])
+    assert smooth_err < 0.6 * raw_err, (smooth_err, raw_err)
+    inner = slice(30, -30)  # away from the ends, which no spline sees beyond
+    assert abs(np.ptp(res.theta[inner, 0]) - np.ptp(truth[inner])) < 0.02 * np.ptp(truth[inner])
+    assert not res.filled[m, 0].any()
+    kept = fill_angles(theta, flagged, fps=fps, smooth_measured=False)
+    assert np.array_equal(kept.theta[m, 0], theta[m, 0])
 
 
 def test_gaps_too_long_stay_missing_and_bad_p_is_refused():
