@@ -479,11 +479,16 @@ TEST(Replay, DropLogNamesTheLostFramesAndTheIdleClient) {
       idle_max = std::max(idle_max, idle);
       late_max = std::max(late_max, late);
     }
+    // every sequence between the two delivered frames is logged, but for the test recording's own
+    // gaps (sequences 3 and 9 of each 11-sequence loop were never recorded:
+    // LoopContinuesSequencesAndTimestamps)
     ASSERT_FALSE(seqs.empty());
     EXPECT_EQ(seqs.front(), 1u);
-    EXPECT_EQ(seqs.back(), b.sequence - 1);
     for (size_t i = 1; i < seqs.size(); ++i) EXPECT_GT(seqs[i], seqs[i - 1]);
-    EXPECT_GE(seqs.size(), size_t(b.sequence - 2));  // the test recording has a gap of its own at 3
+    EXPECT_LT(seqs.back(), b.sequence);
+    size_t expected = 0;
+    for (uint32_t q = 1; q < b.sequence; ++q) expected += (q % 11 != 3 && q % 11 != 9);
+    EXPECT_EQ(seqs.size(), expected);
     EXPECT_GT(idle_max, 30.0);       // no buffer queued for most of the pause
     EXPECT_LT(late_max, idle_max);   // every lost frame fell due after the client's last QBUF
     EXPECT_GE(late_max, 0.0);
