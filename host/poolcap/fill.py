@@ -4,11 +4,12 @@ The thesis estimates the angles of segments it could not see (above the surface,
 the body) with MATLAB's ``csaps`` at smoothing parameter ``p = 0.8``; this is the same
 spline (the ``csaps`` package implements de Boor's algorithm as MATLAB does). ``p`` depends on
 the spacing of the samples (the roughness term scales with its cube), so it is given for time in
-units of 1/30 s for swimming (TIME_UNIT_HZ) and 1/120 s for running: the thesis analysed its front crawl at 20 samples/s (every third
-frame of 60 fps video) and its running at 120 fps, with frames as the abscissa. At 120 fps with
-frames as the abscissa, 0.8 hardly smooths: a gap's ends, where the segment is already half
-lost, set its slopes and the spline swings through the gap (rendered scenes, 9 front crawl and
-6 butterfly renderings, mean RMSE: front crawl feet 4.4 / 3.5 -> 2.8 / 3.2°, butterfly foot 3.0 ->
+units of the thesis's own sample spacing: 1/20 s for swimming (TIME_UNIT_HZ: its front crawl was
+every third frame of 60 fps video, and its butterfly 24 frames of a cycle, about the same) and 1/120 s
+for running (its 120 fps frames), with frames as the abscissa. At 120 fps with frames as the
+abscissa, 0.8 hardly smooths: a gap's ends, where the segment is already half lost, set its
+slopes and the spline swings through the gap (rendered scenes, 9 front crawl and 6 butterfly
+renderings, mean RMSE at a 1/30 s unit: front crawl feet 4.4 / 3.5 -> 2.8 / 3.2°, butterfly foot 3.0 ->
 2.2°, nothing worse; make bench-register). ``fps=None`` keeps frames as the abscissa. Filled values are
 marked.
 
@@ -17,8 +18,14 @@ smoothed rotation angle obtained from the image matching process" (2.3), and the
 frame-to-frame error is noise the spline removes — rendered scenes (3 front crawl, 3 butterfly, jog,
 sprint; make bench-register), mean RMSE raw -> smoothed: butterfly hip 2.20 -> 1.89°, forearm
 2.34 -> 1.80°; front crawl upper arms 2.65 / 2.01 -> 2.23 / 1.59°, forearms 3.84 / 2.12 -> 3.47 /
-1.77°; jog foot 4.01 -> 3.77°; every segment of every scene lower. A stroke's fast swing keeps its
-amplitude (``test_smoothing_the_measured_frames_removes_noise_not_the_stroke``).
+1.77°; jog foot 4.01 -> 3.77°; every segment of every scene lower (at the 1/30 s unit used then).
+The thesis's 1/20 s against 1/30 s, measured frames smoothed: 9 front crawl renderings, mean over
+the segments 2.22 -> 2.10° (upper arms 2.02 / 2.04 -> 1.90 / 1.90°, feet 2.91 / 3.56 -> 2.48 /
+3.15°, forearms 2.75 / 1.76 -> 2.82 / 1.84°); 6 butterfly 1.36 -> 1.30°; four recorded demo
+sessions, medians: feet 5.1 / 4.7 -> 4.5 / 3.8°, upper arms 3.9 / 4.7 -> 3.6 / 4.2°, nothing
+worse by more than 0.05°; but the bench's own three front crawl renderings: forearm_l 1.77 -> 2.03°,
+upper arms 2.23 / 1.59 -> 2.12 / 1.48°. A stroke's fast swing keeps its amplitude
+(``test_smoothing_the_measured_frames_removes_noise_not_the_stroke``).
 """
 
 from __future__ import annotations
@@ -43,7 +50,7 @@ class Filled:
 # (make bench-register): front crawl feet 11.1° / 5.4° -> 2.4° / 2.7° RMSE, nothing else worse.
 MIN_CONFIDENCE = 0.5
 SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
-TIME_UNIT_HZ = 30.0  # the abscissa's unit for p: 1/30 s (see the module's docstring)
+TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
 # running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as
 # a swimmer's would cost: sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at 1/30 s)
 TIME_UNIT_HZ_BY_PROFILE = {"running": 120.0}

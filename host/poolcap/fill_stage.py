@@ -6,7 +6,7 @@ smoothed too, as the thesis's validated angles were; `fill.SMOOTH_MEASURED`), ``
 (longest gap filled, default 2 s), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
-1/this s: 30 for swimming, 120 for running, `fill.time_unit_hz`).
+1/this s: 20 for swimming, 120 for running, the thesis's sample rates, `fill.time_unit_hz`).
 
 Outputs: ``motion.npz`` (the track the kinematics stage reads: ``segment_names``, ``sequence``, ``timestamp_ns``, ``theta_deg``
 continuous, ``filled``, ``missing``, ``joint_names``, ``joint_angles_deg``, ``root_uv``,

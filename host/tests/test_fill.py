@@ -77,7 +77,7 @@ def test_gaps_too_long_stay_missing_and_bad_p_is_refused():
 
 
 def test_smoothing_is_set_in_time_not_in_frames():
-    # p applies to time in units of 1/30 s: at 30 fps that is the frame; at 120 fps the thesis's
+    # p applies to time in units of 1/20 s: at 20 fps that is the frame; at 120 fps the thesis's
     # 0.8 on frames would barely smooth, and the noisy ends of a gap would swing the spline
     rng = np.random.default_rng(3)
     fps = 120.0
@@ -91,8 +91,8 @@ def test_smoothing_is_set_in_time_not_in_frames():
     err_frames = np.abs(per_frame - truth[200:230]).max()
     err_time = np.abs(in_time - truth[200:230]).max()
     assert err_time < 2.0 < err_frames, (err_time, err_frames)
-    # at 30 fps the unit is the frame: the same as no frame rate given
-    assert np.allclose(fill_angles(theta, flagged, fps=30.0).theta, fill_angles(theta, flagged).theta)
+    # at 20 fps the unit is the frame: the same as no frame rate given
+    assert np.allclose(fill_angles(theta, flagged, fps=20.0).theta, fill_angles(theta, flagged).theta)
     with pytest.raises(UserError, match="frame rate"):
         fill_angles(theta, flagged, fps=0.0)
 
