@@ -85,11 +85,16 @@ def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv):
 
 
 @njit(cache=True, nogil=True)
-def clear_cover(cover, mark, v0, v1, u0, u1):
+def clear_cover(cover, mark, rows, v0, v1, u0, u1):
     """Empty the cover over rows v0:v1, columns u0:u1. Only covered pixels hold a mark that
     matters (BIG); the searches' tags only grow, so an older tag left in ``mark`` reads as not yet
-    counted and need not be cleared (reading the int16 cover beats writing both arrays)."""
+    counted and need not be cleared (reading the int16 cover beats writing both arrays). Only the
+    rows :func:`render` has drawn on since (``rows``) are read: the body covers a fifth of the box
+    the searches can reach, and scanning all of it eight times a frame was 8 % of the tracker's time."""
     for v in range(v0, v1):
+        if rows[v] == 0:
+            continue
+        rows[v] = 0
         for u in range(u0, u1):
             if cover[v, u] != 0:
                 cover[v, u] = 0
@@ -97,7 +102,7 @@ def clear_cover(cover, mark, v0, v1, u0, u1):
 
 
 @njit(cache=True, nogil=True)
-def render(cover, mark, pts, off, members, th, J, delta):
+def render(cover, mark, rows, pts, off, members, th, J, delta):
     h, w = cover.shape
     for k in range(members.shape[0]):
         m = members[k]
@@ -115,6 +120,8 @@ def render(cover, mark, pts, off, members, th, J, delta):
                 continue
             cover[v, u] += delta
             mark[v, u] = BIG if cover[v, u] > 0 else 0
+            if delta > 0:
+                rows[v] = 1
 
 
 @njit(cache=True, nogil=True)
@@ -174,25 +181,25 @@ def _coupled(th, J, seg, c, d, joint_off, distal_local, out):
 
 
 @njit(cache=True, nogil=True)
-def _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th):
+def _lift(cover, mark, rows, pts_f, off_f, parent, joint_off, order, members, root_uv, th):
     """The joints of pose ``th``, with the subtree ``members`` taken out of the cover (it is the
     part being searched: its own pixels must count, not hide)."""
     J = np.zeros((th.shape[0], 2))
     J[order[0], 0] = root_uv[0]
     J[order[0], 1] = root_uv[1]
     _place(J, th, order, parent, joint_off)
-    render(cover, mark, pts_f, off_f, members, th, J, -1)
+    render(cover, mark, rows, pts_f, off_f, members, th, J, -1)
     return J
 
 
 @njit(cache=True, nogil=True)
-def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f, off_f, parent, joint_off, distal_local,
+def search_segment(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_h, off_h, pts_f, off_f, parent, joint_off, distal_local,
                    order, members, main_child, root_uv, th, pred, half_range, coarse_step, fine_only, coupled_half,
                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk):
     """Angle of ``members[0]`` (its subtree follows); ``th`` is updated in place."""
     n = th.shape[0]
     seg = members[0]
-    J = _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
+    J = _lift(cover, mark, rows, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
     cand = th.copy()
     best = th.copy()
@@ -291,7 +298,7 @@ def search_segment(cost, cover, mark, tagbox, pts_c, off_c, pts_h, off_h, pts_f,
                 th[j] = best[j]
             known = 1e300 if wide else be
     _place(J, th, order, parent, joint_off)
-    render(cover, mark, pts_f, off_f, members, th, J, +1)
+    render(cover, mark, rows, pts_f, off_f, members, th, J, +1)
 
 
 @njit(cache=True, nogil=True)
@@ -423,7 +430,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
 
 
 @njit(cache=True, nogil=True)
-def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, parent, joint_off, order, members,
+def search_limb_grid(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_f, off_f, parent, joint_off, order, members,
                      child_members, counted, root_uv, th, a_half, a_step, r_lo, r_hi, r_step, tie_lam, limited,
                      rel_min, rel_max, out_th, out_e):
     """A limb's first two segments searched jointly on a grid: the limb's angle (``members[0]``,
@@ -444,7 +451,7 @@ def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, pare
     n = th.shape[0]
     seg = members[0]
     child = child_members[0]
-    J = _lift(cover, mark, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
+    J = _lift(cover, mark, rows, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
     cand = th.copy()
     K = out_e.shape[0]
@@ -510,7 +517,7 @@ def search_limb_grid(cost, cover, mark, tagbox, pts_c, off_c, pts_f, off_f, pare
                 for j in range(n):
                     te = out_th[k, j]; out_th[k, j] = out_th[k - 1, j]; out_th[k - 1, j] = te
                 k -= 1
-    render(cover, mark, pts_f, off_f, members, th, J, +1)
+    render(cover, mark, rows, pts_f, off_f, members, th, J, +1)
 
 
 @njit(cache=True, nogil=True)

@@ -139,6 +139,7 @@ class Tracker:
         # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
         # cover is scanned clear several times a frame: half of int16's bytes)
         self.cover = np.zeros(self.shape, np.int8)
+        self.rows = np.zeros(self.shape[0], np.uint8)  # rows the cover was drawn on (search.clear_cover)
         # eq. 7's per-pixel cost (-1, 0, 1; int8: the searches read it at random points, and a quarter
         # of float32's size stays in cache), see _frame
         self._cost = np.zeros(self.shape, np.int8)
@@ -237,7 +238,7 @@ class Tracker:
         self._clear(self._box)
 
     def _clear(self, b) -> None:
-        S.clear_cover(self.cover, self.mark, b[0].start or 0, b[0].stop, b[1].start or 0, b[1].stop)
+        S.clear_cover(self.cover, self.mark, self.rows, b[0].start or 0, b[0].stop, b[1].start or 0, b[1].stop)
 
     def _set_box(self, root_uv) -> None:
         """The region every pose of this frame can touch: the root within the searches' reach of
@@ -267,7 +268,7 @@ class Tracker:
             self._core_search(cost, root_uv, theta, pred, fine_only)
             self._clear_cover()
         J = self.joints(root_uv, theta)
-        S.render(self.cover, self.mark, rig.pts, rig.off, self._all, theta, J, 1)
+        S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, theta, J, 1)
         for seg in rig.order[1:]:
             self._segment(cost, root_uv, theta, pred, int(seg), float(rng[seg]), fine_only)
 
@@ -275,7 +276,7 @@ class Tracker:
         rig, p = self.rig, self.p
         self._clear_cover()
         J = self.joints(root_uv, theta)
-        S.render(self.cover, self.mark, rig.pts, rig.off, self._limbs_all, theta, J, 1)
+        S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._limbs_all, theta, J, 1)
         steps = p.core_steps[-2:] if fine_only else p.core_steps
         S.search_core(cost, self.mark, self.tag, rig.pts_half, rig.off_half, rig.parent, rig.joint_off, rig.order,
                       self._core, root_uv, theta, pred, np.array([s[0] for s in steps], float),
@@ -284,7 +285,7 @@ class Tracker:
     def _segment(self, cost, root_uv, theta, pred, seg, half_range, fine_only, lam=None):
         rig = self.rig
         self._check_tags()
-        S.search_segment(cost, self.cover, self.mark, self.tag, rig.pts_coarse, rig.off_coarse,
+        S.search_segment(cost, self.cover, self.mark, self.rows, self.tag, rig.pts_coarse, rig.off_coarse,
                          rig.pts_half, rig.off_half, rig.pts, rig.off, rig.parent, rig.joint_off,
                          rig.distal_local, rig.order, rig.subtrees[seg], rig.main_child, root_uv, theta,
                          pred, half_range, self.p.coarse_step_deg if half_range <= 60 else 3.0,
@@ -390,7 +391,7 @@ class Tracker:
         rng = self._ranges(new, omega)
         for sweep in range(p.sweeps):
             self._clear_cover()
-            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, new, self.joints(root_uv, new), 1)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, new, self.joints(root_uv, new), 1)
             for seg in chain:
                 self._segment(cost, root_uv, new, guide, seg, float(rng[seg]), sweep > 0)
         return new, self.objective(cost, root_uv, new), self.objective(cost, root_uv, held)
@@ -543,9 +544,9 @@ class Tracker:
             out_e = np.zeros(p.recover_candidates)
             J = self.joints(root_uv, theta)
             self._clear_cover()
-            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, theta, J, 1)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, theta, J, 1)
             self._check_tags()
-            S.search_limb_grid(cost, self.cover, self.mark, self.tag, rig.pts_coarse, rig.off_coarse, rig.pts,
+            S.search_limb_grid(cost, self.cover, self.mark, self.rows, self.tag, rig.pts_coarse, rig.off_coarse, rig.pts,
                                rig.off, rig.parent, rig.joint_off, rig.order, rig.subtrees[seg], rig.subtrees[child],
                                np.array([seg, child], np.int64),
                                np.asarray(root_uv, float), theta, 180.0, p.recover_grid_step_deg, r_lo, r_hi,
@@ -557,7 +558,7 @@ class Tracker:
         for trial in raw:
             J = self.joints(root_uv, trial)
             self._clear_cover()
-            S.render(self.cover, self.mark, rig.pts, rig.off, self._all, trial, J, 1)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, trial, J, 1)
             # no pull to the prediction here (the prediction is what was lost)
             first = True
             for m in rig.subtrees[seg]:
