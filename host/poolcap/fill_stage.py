@@ -25,7 +25,8 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, outliers, time_unit_hz, turning_segments
+    from .fill import (MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
+                       turning_segments)
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -43,6 +44,8 @@ def run(ctx) -> None:
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
+    if "key_index" in src:
+        flagged = measured_at_key_frame(flagged, src["theta_deg"], int(src["key_index"]))
     res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", SMOOTH_MEASURED)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
                       turning=turning_segments(prof),
                       max_gap=max_gap)

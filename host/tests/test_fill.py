@@ -117,3 +117,29 @@ def test_an_arm_keeps_turning_its_way_through_a_recovery_it_was_not_seen_in():
     flagged2 = np.zeros(300, bool)
     flagged2[200:205] = True
     assert np.allclose(count_turns_across_gaps(theta2[:, None], flagged2[:, None], [0])[:, 0], theta2)
+
+
+def test_the_key_frames_angles_count_as_measured():
+    from poolcap.fill import measured_at_key_frame
+
+    # a forearm flagged (low confidence) for nine frames around the key frame, where its angle is
+    # the model's own: the spline passes through it instead of bridging the whole run
+    fps = 120.0
+    t = np.arange(240) / fps
+    truth = 120.0 * np.sin(2 * np.pi * 0.6 * t) + 60.0 * np.sin(2 * np.pi * 1.8 * t)
+    theta = truth[:, None].copy()
+    flagged = np.zeros_like(theta, bool)
+    k = 100
+    flagged[k - 12:k + 13] = True
+    theta[flagged] = np.nan  # nothing known there but the key frame
+    theta[k, 0] = truth[k]
+    kept = measured_at_key_frame(flagged, theta, k)
+    assert not kept[k, 0] and kept[k - 12:k].all() and kept[k + 1:k + 13].all()
+    assert flagged[k, 0]  # the input is not changed
+    bridged = fill_angles(theta, flagged, fps=fps).theta[k, 0]
+    anchored = fill_angles(theta, kept, fps=fps).theta[k, 0]
+    assert abs(anchored - truth[k]) < 0.5 * abs(bridged - truth[k]), (anchored, bridged, truth[k])
+    # a key frame without an angle stays flagged; no key frame changes nothing
+    theta[k, 0] = np.nan
+    assert measured_at_key_frame(flagged, theta, k)[k, 0]
+    assert np.array_equal(measured_at_key_frame(flagged, theta, None), flagged)

@@ -63,7 +63,7 @@ def clicked_model(scene, k: int):
 def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
-    from ..fill import MIN_CONFIDENCE, fill_angles, outliers, time_unit_hz
+    from ..fill import MIN_CONFIDENCE, fill_angles, measured_at_key_frame, outliers, time_unit_hz
     from ..sides import identify, relabel, untangle_crossings
 
     prof = body.profile(scene.profile)
@@ -74,6 +74,7 @@ def finish(reg, scene, k: int):
     flagged = relabel(flagged, crossed, prof, first_only=True)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
+    flagged = measured_at_key_frame(flagged, theta, k)
     return fill_angles(theta, flagged, fps=scene.fps, unit_hz=time_unit_hz(prof.name)).theta
 
 
