@@ -47,9 +47,10 @@ def _slope(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[float, float]:
 
 def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
                        near_deg: float = 6.0, window: int = 10, gap: int = 2, margin: float = 0.3,
-                       unseen_weight: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
-    """Relabel the first segments of a limb pair (thighs, upper arms) where the registration made
-    them bounce off each other instead of crossing.
+                       unseen_weight: float = 0.3, level: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Relabel the segments at ``level`` of a limb pair (0: thighs, upper arms; 1: shanks,
+    forearms; 2: feet, hands) where the registration made them bounce off each other instead of
+    crossing.
 
     In a side view two thighs that cross are one shape for a few frames; when they part, the
     registration may give each label the other's thigh (eq. 7 cannot tell which is which, and the
@@ -59,12 +60,15 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     each side (``gap`` frames around the touch left out) are compared with the labels kept and
     exchanged; the exchange is made where it continues both slopes better by ``margin`` deg/frame
     (frames where a segment is not seen count ``unseen_weight``). The labels change from the
-    touch point on, away from the key frame, where they are known. Only the first segments: the
-    segments below them were fitted from the knee or shoulder the registration chose, so they
-    follow their own limb (front crawl: thighs exchanged over 28 frames, the shanks not).
+    touch point on, away from the key frame, where they are known. One level at a time: the
+    segments below were fitted from the knee or shoulder the registration chose and mostly stay on
+    their own limb when the thighs bounce (front crawl renderings: thighs exchanged over 28 frames,
+    the shanks not), but the shanks bounce on their own too (a demo recording: at every other
+    crossing of a flutter kick for two seconds, the thighs right), so each level is untangled by
+    its own slopes (:func:`untangle_limbs`).
 
-    Returns the relabelled angles and ``crossed`` (F, n_pairs) bool, where the first segments
-    were exchanged relative to ``theta``.
+    Returns the relabelled angles and ``crossed`` (F, n_pairs) bool, where the segments at
+    ``level`` were exchanged relative to ``theta``.
     """
     theta = np.array(theta, float)
     F = len(theta)
@@ -72,7 +76,9 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     crossed = np.zeros((F, len(pairs)), bool)
     t = np.arange(F, dtype=float)
     for k, (R, L) in enumerate(pairs):
-        r, l_ = R[0], L[0]
+        if level >= min(len(R), len(L)):
+            continue
+        r, l_ = R[level], L[level]
         ad = np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0)
         minima = [i for i in range(1, F - 1) if ad[i] <= near_deg and ad[i] <= ad[i - 1] and ad[i] < ad[i + 1]]
         touches: list[int] = []
@@ -153,14 +159,35 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
     return theta, swapped
 
 
-def relabel(a: np.ndarray, exchanged: np.ndarray, prof: body.Profile, *, first_only: bool) -> np.ndarray:
+def untangle_limbs(theta: np.ndarray, seen_of, prof: body.Profile, *, key_index: int = 0, near_deg: float = 6.0,
+                   follow=None, levels: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`untangle_crossings` at every level of the limbs, proximal first. ``seen_of(theta)``
+    gives the frames each segment was seen in (it may change as labels move); ``follow(crossed,
+    level)`` relabels the caller's other per-segment arrays after each level. Returns the angles
+    and ``crossed`` (F, n_pairs, levels)."""
+    depth = min(levels, max((min(len(R), len(L)) for R, L in limb_pairs(prof)), default=0))
+    crossed = np.zeros((len(theta), len(limb_pairs(prof)), depth), bool)
+    for level in range(depth):
+        theta, crossed[:, :, level] = untangle_crossings(theta, seen_of(theta), prof, key_index=key_index,
+                                                         near_deg=near_deg, level=level)
+        if follow is not None:
+            follow(crossed[:, :, level], level)
+    return theta, crossed
+
+
+def relabel(a: np.ndarray, exchanged: np.ndarray, prof: body.Profile, *, first_only: bool = False,
+            level: int | None = None) -> np.ndarray:
     """A per-segment array (F, S, ...) with each limb pair's labels exchanged where ``exchanged``
-    (F, n_pairs): whole limbs (:func:`identify`) or only their first segments
-    (:func:`untangle_crossings`)."""
+    (F, n_pairs): whole limbs (:func:`identify`), only their first segments (``first_only``) or the
+    segments at ``level`` (:func:`untangle_crossings`)."""
+    if first_only:
+        level = 0
     a = np.array(a, copy=True)
     for k, (R, L) in enumerate(limb_pairs(prof)):
+        if level is not None and level >= min(len(R), len(L)):
+            continue
         rows = np.nonzero(exchanged[:, k])[0]
-        r, l_ = ([R[0]], [L[0]]) if first_only else (R, L)
+        r, l_ = ([R[level]], [L[level]]) if level is not None else (R, L)
         a[np.ix_(rows, r)], a[np.ix_(rows, l_)] = a[np.ix_(rows, l_)], a[np.ix_(rows, r)]
     return a
 

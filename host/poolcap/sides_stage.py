@@ -1,13 +1,15 @@
 """Analysis stage ``sides``: right/left identification by continuity (thesis 2.2.4, 4.2.4).
 
 Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchange shows as a
-jump), then the thighs or upper arms that the registration made bounce off each other where they
-crossed (:func:`poolcap.sides.untangle_crossings`: no jump, only the slopes tell).
+jump), then the segments the registration made bounce off each other where they crossed, level by
+level: thighs or upper arms, then shanks or forearms, then feet or hands
+(:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``velocity_weight`` (1.0), ``margin_deg`` (2.0).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
-continuity says so, ``crossed`` and ``swapped`` per frame and limb pair), ``segment_angles.csv``.
+continuity says so; ``swapped`` (F, limb pairs): whole limbs exchanged; ``crossed`` (F, limb pairs,
+levels): segments at that level of the limb exchanged), ``segment_angles.csv``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import load_npz, save_npz, write_angles_csv
-    from .sides import identify, relabel, untangle_crossings
+    from .sides import identify, relabel, untangle_limbs
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
     prof = body.profile(str(reg["profile"]))
@@ -29,23 +31,22 @@ def run(ctx) -> None:
     per_segment = ("under_water", "fit", "exposed", "confidence", "above_water", "occluded", "proximal_uv", "distal_uv")
     key_frame = int(reg["key_index"])
 
-    def follow(exchanged, first_only):
+    def follow(exchanged, level=None):
         # every per-segment array follows its limb's new label (the fill stage recomputes the
         # joint positions from the angles)
         for name in per_segment:
-            out[name] = relabel(out[name], exchanged, prof, first_only=first_only)
+            out[name] = relabel(out[name], exchanged, prof, level=level)
 
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
     theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
                               margin_deg=float(ctx.params.get("margin_deg", 2.0)))
-    follow(swapped, False)
-    crossed = np.zeros_like(swapped)
+    follow(swapped)
+    crossed = np.zeros(swapped.shape + (0,), bool)
     if ctx.params.get("crossings", True):
-        seen = ~(out["above_water"] | out["occluded"]) & np.isfinite(theta)
-        theta, crossed = untangle_crossings(theta, seen, prof, key_index=key_frame,
-                                            near_deg=float(ctx.params.get("crossing_near_deg", 6.0)))
-        follow(crossed, True)
+        theta, crossed = untangle_limbs(theta, lambda th: ~(out["above_water"] | out["occluded"]) & np.isfinite(th),
+                                        prof, key_index=key_frame,
+                                        near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow)
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed

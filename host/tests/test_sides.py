@@ -80,3 +80,41 @@ def test_thighs_that_bounced_off_each_other_are_crossed_back():
     for key in (0, 200):
         same, crossed = untangle_crossings(truth + rng.normal(0, 0.4, truth.shape), seen, prof, key_index=key)
         assert not crossed.any()
+
+
+def test_shanks_that_bounced_are_crossed_back_with_the_thighs_right():
+    from poolcap.sides import relabel, untangle_limbs
+
+    # a demo recording: the thighs right, the shanks exchanged at every other crossing of the
+    # flutter kick (each label on the other shank for half a kick), for two seconds
+    prof, truth = crossing_legs(n=240)
+    R, L = limb_pairs(prof)[0]
+    rng = np.random.default_rng(6)
+    est = truth + rng.normal(0, 0.4, truth.shape)
+    s_r, s_l = R[1], L[1]
+    cross = np.nonzero(np.diff(np.sign(truth[:, s_r] - truth[:, s_l])))[0]
+    assert len(cross) >= 6
+    bounced = np.zeros(len(est), bool)
+    for a, b in zip(cross[1::4] + 1, cross[2::4] + 1):
+        bounced[a:b] = True
+    est[bounced, s_r], est[bounced, s_l] = est[bounced, s_l].copy(), est[bounced, s_r].copy()
+    seen = np.ones_like(est, bool)
+    flags = np.zeros_like(est, bool)
+    flags[bounced, s_r] = True  # a per-segment array that must follow the labels
+    moved = []
+
+    def follow(crossed, level):
+        nonlocal flags
+        moved.append(level)
+        flags = relabel(flags, crossed, prof, level=level)
+
+    fixed, crossed = untangle_limbs(est, lambda th: seen, prof, key_index=0, follow=follow)
+    assert moved == [0, 1] and crossed.shape == (len(est), 2, 2)
+    assert not crossed[:, 0, 0].any()  # the thighs were right
+    near = np.zeros(len(est), bool)  # a label changes at the touch point, a frame either side
+    for c in cross:
+        near[max(0, c - 2):c + 3] = True
+    assert np.array_equal(crossed[~near, 0, 1], bounced[~near])  # the shanks put back, and only them
+    assert np.percentile(np.abs(fixed[:, [s_r, s_l]] - truth[:, [s_r, s_l]]), 95) < 2.0
+    assert flags[bounced & ~near, s_l].all() and not flags[bounced & ~near, s_r].any()  # the flag moved with its shank
+    assert np.array_equal(fixed[:, [R[2], L[2]]], est[:, [R[2], L[2]]])  # the feet are not untangled

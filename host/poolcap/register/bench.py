@@ -64,14 +64,19 @@ def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
     from ..fill import MIN_CONFIDENCE, fill_angles, measured_at_key_frame, outliers, time_unit_hz
-    from ..sides import identify, relabel, untangle_crossings
+    from ..sides import identify, relabel, untangle_limbs
 
     prof = body.profile(scene.profile)
     flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta) | (reg.confidence < MIN_CONFIDENCE)
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
     flagged = relabel(flagged, swapped, prof, first_only=False)
-    theta, crossed = untangle_crossings(theta, ~flagged, prof, key_index=k)
-    flagged = relabel(flagged, crossed, prof, first_only=True)
+    state = {"flagged": flagged}
+
+    def follow(crossed, level):
+        state["flagged"] = relabel(state["flagged"], crossed, prof, level=level)
+
+    theta, _ = untangle_limbs(theta, lambda th: ~state["flagged"], prof, key_index=k, follow=follow)
+    flagged = state["flagged"]
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     flagged = measured_at_key_frame(flagged, theta, k)
