@@ -160,6 +160,28 @@ def test_joint_limits_follow_the_way_the_athlete_faces():
             assert not (lo < -90 * -face < hi)
 
 
+def test_a_thigh_cannot_swing_up_along_the_trunk():
+    # a demo recording tracked back 500 frames from its key frame had a thigh turning through the
+    # trunk (the legs then spun for a second); the hip allows 110° either way from the key frame's
+    # angle, more than any stroke or stride bends it
+    from poolcap.model.template import neutral_pose
+    from poolcap.register import search as S
+
+    prof = body.FRONT_CRAWL
+    rig = Rig.from_model(template_model(prof, neutral_pose(prof, 1))[0])
+    tr = Tracker(rig, (H, W))
+    r, t = rig.rest_pose()
+    lam, limited, *rest = tr._prior_args(0.0)  # the limits alone, no pull to a prediction
+    th = prof.index("thigh_r")
+    for turn, outside in ((60.0, 0.0), (-60.0, 0.0), (150.0, 40.0), (-150.0, 40.0)):
+        pose = t.copy()
+        pose[th] += turn
+        for kid in (prof.index("shank_r"), prof.index("foot_r")):
+            pose[kid] += turn  # the leg turns as one: only the hip bends
+        # beyond the range a steep penalty per degree (a pull back, not a wall)
+        assert S.prior(pose, t, lam, limited, rig.parent, *rest) == pytest.approx(S.LIMIT_PX_PER_DEG * outside), turn
+
+
 def test_the_elbow_slides_out_of_a_compensating_bend():
     # upper arm +7° and forearm -12° keep the hand where it was: each segment alone is at its best
     # there; the coupled move (the elbow sliding, the forearm's far end held) undoes it

@@ -20,13 +20,19 @@ from ..model.model_file import Model
 
 # Anatomical range of a segment's angle relative to its parent (child - parent, degrees, body.py
 # convention: athlete facing +u, seen from the right). "rest" ranges are about the key frame's
-# relative angle. Joints not listed (shoulders, hips, the waist) are free here.
+# relative angle. Joints not listed (shoulders, the waist) are free here. The hip is limited only
+# loosely, 110° either way from the key frame: no stroke or stride comes near that, but a thigh
+# tracked back 500 frames through a demo recording turned up through the trunk and the legs spun
+# for a second (12 recordings re-registered, mean RMSE: shanks 18 / 19 -> 15 / 16°, far foot
+# 26 -> 19°, near thigh 6 -> 5°; the arms within +-3° either way, chaos; the rendered bench scenes
+# never reach the limit: identical).
 JOINT_LIMITS = {
     "knee": ("abs", -170.0, 15.0),  # the shank folds back behind the thigh
     "elbow": ("abs", -150.0, 15.0),  # the forearm folds no closer than ~30° to the upper arm
     "wrist": ("rest", -90.0, 90.0),
     "ankle": ("rest", -65.0, 65.0),
     "neck": ("rest", -60.0, 60.0),
+    "hip": ("rest", -110.0, 110.0),
 }
 
 
