@@ -175,13 +175,10 @@ def untangle_limbs(theta: np.ndarray, seen_of, prof: body.Profile, *, key_index:
     return theta, crossed
 
 
-def relabel(a: np.ndarray, exchanged: np.ndarray, prof: body.Profile, *, first_only: bool = False,
-            level: int | None = None) -> np.ndarray:
+def relabel(a: np.ndarray, exchanged: np.ndarray, prof: body.Profile, *, level: int | None = None) -> np.ndarray:
     """A per-segment array (F, S, ...) with each limb pair's labels exchanged where ``exchanged``
-    (F, n_pairs): whole limbs (:func:`identify`), only their first segments (``first_only``) or the
-    segments at ``level`` (:func:`untangle_crossings`)."""
-    if first_only:
-        level = 0
+    (F, n_pairs): whole limbs (:func:`identify`) or the segments at ``level`` only
+    (:func:`untangle_crossings`)."""
     a = np.array(a, copy=True)
     for k, (R, L) in enumerate(limb_pairs(prof)):
         if level is not None and level >= min(len(R), len(L)):

@@ -69,14 +69,13 @@ def finish(reg, scene, k: int):
     prof = body.profile(scene.profile)
     flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta) | (reg.confidence < MIN_CONFIDENCE)
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
-    flagged = relabel(flagged, swapped, prof, first_only=False)
-    state = {"flagged": flagged}
+    flagged = relabel(flagged, swapped, prof)
 
-    def follow(crossed, level):
-        state["flagged"] = relabel(state["flagged"], crossed, prof, level=level)
+    def follow(crossed, level):  # the flags move with their segments, level by level
+        nonlocal flagged
+        flagged = relabel(flagged, crossed, prof, level=level)
 
-    theta, _ = untangle_limbs(theta, lambda th: ~state["flagged"], prof, key_index=k, follow=follow)
-    flagged = state["flagged"]
+    theta, _ = untangle_limbs(theta, lambda th: ~flagged, prof, key_index=k, follow=follow)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     flagged = measured_at_key_frame(flagged, theta, k)
