@@ -88,9 +88,9 @@ def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv):
 def clear_cover(cover, mark, rows, v0, v1, u0, u1):
     """Empty the cover over rows v0:v1, columns u0:u1. Only covered pixels hold a mark that
     matters (BIG); the searches' tags only grow, so an older tag left in ``mark`` reads as not yet
-    counted and need not be cleared (reading the int16 cover beats writing both arrays). Only the
-    rows :func:`render` has drawn on since (``rows``) are read: the body covers a fifth of the box
-    the searches can reach, and scanning all of it eight times a frame was 8 % of the tracker's time."""
+    counted and need not be cleared (reading the cover beats writing both arrays). Only the rows
+    :func:`render` has drawn on since (``rows``) are read: scanning the whole box the searches can
+    reach, eight times a frame, was 8.3 % of the tracker's time on front crawl, 2.0 % now."""
     for v in range(v0, v1):
         if rows[v] == 0:
             continue

@@ -208,7 +208,7 @@ def main() -> int:
             c = r["causes"]
             print(f"drops-{name}: buffers={r['buffers']} lost_for_want_of_a_buffer={c['lost_for_want_of_a_buffer']} "
                   f"in_machine_stalls={c['in_machine_stalls']} machine_stalls_over_20ms={c['machine_stalls']} "
-                  f"machine_stall_max_ms={c['machine_stall_max_ms']:.0f}"
+                  f"machine_stall_max_ms={c['machine_stall_max_ms']:.0f} probe_raised={c['probe_raised']}"
                   + (f" (the other {len(c['unexplained'])}, beside the machine's stalls: {c['evidence']})"
                      if c["unexplained"] else ""))
         print(f"{name}: fps_in={r['fps_in']:.1f} fps_out={r['fps_out']:.1f} dropped={r['dropped']} "

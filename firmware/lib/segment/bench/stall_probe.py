@@ -3,9 +3,9 @@
 A thread at a higher priority than poolcapd's capture thread (nice -10 against its -5, when
 allowed) sleeps 1 ms at a time and records every wake-up later than ``min_gap_ms``. When the probe
 itself could not run for 60 ms, neither could the daemon: the machine was not giving this
-process's CPUs to anyone (a shared virtual machine is descheduled whole). On this project's
-development machine an idle 1 ms sleeper saw 51 such gaps over 15 ms, the longest 72 ms, in 20 s.
-The benchmark matches each frame the replay device lost (its drop log) against these gaps, so a
+process's CPUs to anyone (a shared virtual machine is descheduled whole). Alone, on an idle
+machine: ``python3 firmware/lib/segment/bench/stall_probe.py [SECONDS]`` (its last line:
+``stall-probe: seconds=… raised=… gaps_over_20ms=… max_ms=…``). The benchmark matches each frame the replay device lost (its drop log) against these gaps, so a
 drop the machine caused is told apart from one the daemon caused. cyclictest (rt-tests) measures
 the same latency, but as a histogram; matching needs each gap's time.
 """
@@ -69,7 +69,7 @@ def read_drop_log(path) -> list[dict[str, float]]:
     return out
 
 
-def attribute(drops: list[dict[str, float]], probe: StallProbe, window: tuple[float, float]) -> dict[str, float]:
+def attribute(drops: list[dict[str, float]], probe: StallProbe, window: tuple[float, float]) -> dict:
     """Of the frames lost in ``window`` (monotonic ms), how many the machine's stalls explain: the
     client had been idle through a gap of the probe's (it could not have run either)."""
     lo, hi = window
@@ -78,7 +78,7 @@ def attribute(drops: list[dict[str, float]], probe: StallProbe, window: tuple[fl
     gaps = [g for e, g in probe.gaps if lo <= e <= hi]
     return {"lost_for_want_of_a_buffer": len(mine), "in_machine_stalls": len(mine) - len(unexplained),
             "machine_stalls": len(gaps), "machine_stall_max_ms": max(gaps, default=0.0),
-            "unexplained": unexplained}
+            "probe_raised": "yes" if probe.raised else "no", "unexplained": unexplained}
 
 
 def write_evidence(path, drops: list[dict[str, float]], probe: StallProbe) -> None:
@@ -88,3 +88,21 @@ def write_evidence(path, drops: list[dict[str, float]], probe: StallProbe) -> No
     with open(path, "w") as out:
         for t, what in sorted(rows):
             out.write(f"{t:.1f} {what}\n")
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description="the machine's scheduling stalls alone, for a baseline")
+    ap.add_argument("seconds", nargs="?", type=float, default=20.0)
+    args = ap.parse_args(argv)
+    with StallProbe() as probe:
+        time.sleep(args.seconds)
+    lengths = [g for _, g in probe.gaps]
+    print(f"stall-probe: seconds={args.seconds:g} raised={'yes' if probe.raised else 'no'} "
+          f"gaps_over_{probe.min_gap_ms:g}ms={len(lengths)} max_ms={max(lengths, default=0.0):.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
