@@ -4,9 +4,11 @@ For each case (1920x1080 at 60 fps with MOG2, 1280x720 at 120 fps with CNT, and 
 120 fps with the default MOG2, whose line closes the run):
 
 1. ``poolcap-segbench --baseline-only`` on the recording: the **floor** (libjpeg-turbo's scaled
-   decode of every frame, nothing else; median of 5 passes, measured before and after step 2 and
-   averaged) and the **naive** pipeline (full decode, cvtColor, MOG2 at full size), CPU from
-   getrusage;
+   decode of every frame, nothing else, one frame every 1/fps as the camera delivers them; median
+   of 3 passes of 3 s, measured before and after step 2 and averaged), the same decode back to
+   back (**floor_hot**, printed beside it: the decoder never leaves the core, which no paced
+   pipeline gets on this machine), and the **naive** pipeline (full decode, cvtColor, MOG2 at
+   full size, back to back: it cannot keep up with the camera), CPU from getrusage;
 2. **ours**: the real poolcapd under the replay device (LD_PRELOAD), the recording looped and
    paced by its timestamps, recording for BENCH_SECONDS (default 60) after a poolcapctl start;
    CPU of the daemon process from /proc/PID/stat (utime + stime: the times() accounting) over
@@ -76,11 +78,11 @@ def thread_cpu_s(pid: int) -> dict[str, float]:
     return out
 
 
-def baseline(build: Path, stem: Path, naive_frames: int = 300) -> dict[str, str]:
+def baseline(build: Path, stem: Path, fps: int, naive_frames: int = 300) -> dict[str, str]:
     # --surface-y only sets the rows of the pipeline's own decode (floor_needed_ms); the floor
     # itself decodes every row of every plane.
     out = subprocess.run([str(build / "lib/segment/poolcap-segbench"), str(stem.with_suffix(".v4l2rec")),
-                          "--baseline-only", "--naive-frames", str(naive_frames),
+                          "--baseline-only", "--naive-frames", str(naive_frames), "--fps", str(fps),
                           "--surface-y", str(water_y(stem))],
                          check=True, capture_output=True, text=True).stdout
     return kv(out.strip().splitlines()[-1])
@@ -179,14 +181,15 @@ def main() -> int:
     cases = [c for c in cases if c[0] in args.cases.split(",")]
     for name, stem, fps, model in cases:
         print(f"bench-capture: {name}: {model}, {fps} fps, {args.seconds:g} s", file=sys.stderr)
-        base = baseline(build, stem)
+        base = baseline(build, stem, fps)
         if have_daemon and not args.library:
             r = daemon_run(build, stem, model, args.seconds, base["source"], fps, args.set)
         else:
             r = library_run(build, stem, model, args.seconds, fps)
         # The floor again after our window (the machine is shared): the mean of the two medians.
-        after = baseline(build, stem, naive_frames=1)
-        floor = 0.5 * (float(base["floor_ms"]) + float(after["floor_ms"]))
+        after = baseline(build, stem, fps, naive_frames=1)
+        mean = lambda key: 0.5 * (float(base[key]) + float(after[key]))  # noqa: E731
+        floor, floor_hot = mean("floor_ms"), mean("floor_hot_ms")
         naive = float(base["naive_ms"])
         stages = " ".join(f"{k}={v}" for k, v in r["stages"].items())
         # The replay device's pacing thread runs inside poolcapd's process because it *is* the
@@ -197,9 +200,9 @@ def main() -> int:
         cam = r.get("camera_ms", 0.0)
         ours = r["cpu_ms"] - cam
         print(f"stages-{name}: {stages} floor_ms={floor:.3f} (before {base['floor_ms']}, after "
-              f"{after['floor_ms']}, every plane and row) our_decode_alone_ms="
-              f"{0.5 * (float(base['floor_needed_ms']) + float(after['floor_needed_ms'])):.3f} "
-              f"naive_ms={naive:.3f} process_cpu_ms_per_frame={r['cpu_ms']:.3f} "
+              f"{after['floor_ms']}, every plane and row, paced) floor_hot_ms={floor_hot:.3f} "
+              f"our_decode_alone_ms={mean('floor_needed_ms'):.3f} (back to back "
+              f"{mean('floor_needed_hot_ms'):.3f}) naive_ms={naive:.3f} process_cpu_ms_per_frame={r['cpu_ms']:.3f} "
               f"floor_ratio_with_camera_standin={r['cpu_ms'] / floor:.2f}")
         if "causes" in r:
             # Frames the replay device lost for want of a queued buffer, and how many of them
@@ -213,7 +216,7 @@ def main() -> int:
                      if c["unexplained"] else ""))
         print(f"{name}: fps_in={r['fps_in']:.1f} fps_out={r['fps_out']:.1f} dropped={r['dropped']} "
               f"cpu_ms_per_frame={ours:.3f} floor_ratio={ours / floor:.2f} "
-              f"naive_ratio={naive / ours:.2f} camera_standin_ms={cam:.3f} "
+              f"floor_ratio_hot={ours / floor_hot:.2f} naive_ratio={naive / ours:.2f} camera_standin_ms={cam:.3f} "
               f"dropped_in_machine_stalls={r['causes']['in_machine_stalls'] if 'causes' in r else 'na'} model={model} "
               f"source={base['source']}@{fps} via={r['via']}", flush=True)
     return 0

@@ -4,10 +4,17 @@
 //
 //   poolcap-segbench REC.v4l2rec [--seconds 60] [--fps 120] [--model mog2] [--size 640x360]
 //                    [--workers 0] [--naive-frames 300] [--surface-y ROW] [--baseline-only]
-//                    [--floor-passes 5]
+//                    [--floor-passes 5] [--paced-passes 3]
 //
 // The pipeline pass is paced: frame k is submitted at start + k/fps (the recording is looped
 // when it is shorter than --seconds), as a camera would deliver it; a refused submit() is a drop.
+//
+// The floor is measured both ways. Paced (`floor_ms`, what the ratios use): one decode every
+// 1/fps, the thread asleep in between, as the pipeline's own decodes run. Back to back
+// (`floor_hot_ms`): the decoder never leaves the core. On this project's shared virtual machines
+// the same decode costs 25-60 % more CPU paced than back to back (the core goes idle between
+// frames and comes back to caches and predictors that other guests used), so a paced pipeline
+// against a back-to-back floor would count the machine's idling as our overhead.
 #include <poolcap/segment.h>
 #include <poolcap/v4l2rec.h>
 
@@ -45,7 +52,7 @@ double cpu_s() {
   std::fprintf(stderr,
                "poolcap-segbench: %s\nusage: poolcap-segbench REC.v4l2rec [--seconds 60] [--fps 120] "
                "[--model mog2|knn|cnt|gsoc] [--size 640x360] [--workers N] [--naive-frames 300]\n"
-               "       [--surface-y ROW] [--baseline-only] [--floor-passes N]\n",
+               "       [--surface-y ROW] [--baseline-only] [--floor-passes N] [--paced-passes N]\n",
                why.c_str());
   std::exit(2);
 }
@@ -55,8 +62,36 @@ struct Frame {
   uint32_t sequence;
 };
 
+// Decodes at most this much of the recording per paced pass (a pass is then ~3 s of wall time).
+constexpr double kPacedPassSeconds = 3.0;
+
+// The frames a pass decodes and, paced, when: frame k at start + k * period (0: back to back).
+struct Pass {
+  size_t count;
+  double period_s;
+  static Pass hot(const std::vector<Frame>& frames) { return {frames.size(), 0.0}; }
+  static Pass paced(const std::vector<Frame>& frames, double fps) {
+    return {std::min(frames.size(), size_t(kPacedPassSeconds * fps)), 1.0 / fps};
+  }
+};
+
+// Runs decode(frame) over the pass's frames, sleeping to each one's time when paced; CPU ms per
+// frame (getrusage: the sleeping costs nothing, only what the decodes do on waking).
+template <class Decode>
+double timed_pass(const std::vector<Frame>& frames, Pass pass, Decode&& decode) {
+  const auto t0 = Clock::now();
+  const double c0 = cpu_s();
+  for (size_t k = 0; k < pass.count; ++k) {
+    if (pass.period_s > 0)
+      std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(pass.period_s * double(k))));
+    decode(frames[k]);
+  }
+  return 1e3 * (cpu_s() - c0) / double(std::max<size_t>(1, pass.count));
+}
+
 // Floor: libjpeg-turbo's scaled decode to Y/Cb/Cr planes and nothing else.
-double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc) {
+double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc, Pass pass) {
   tjhandle tj = tjInitDecompress();
   cv::Size s = cv::Size(w, h);
   int n = 0;
@@ -66,8 +101,7 @@ double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc) {
     if (sw <= w && sw >= proc.width && sh >= proc.height && sw * sh < s.area()) s = {sw, sh};
   }
   std::vector<uint8_t> planes[3];
-  const double c0 = cpu_s();
-  for (const auto& f : frames) {
+  const double ms = timed_pass(frames, pass, [&](const Frame& f) {
     int jw, jh, ss, cs;
     auto* d = const_cast<uint8_t*>(f.payload->data());
     tjDecompressHeader3(tj, d, f.payload->size(), &jw, &jh, &ss, &cs);
@@ -79,10 +113,9 @@ double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc) {
       strides[k] = tjPlaneWidth(k, s.width, ss);
     }
     tjDecompressToYUVPlanes(tj, d, f.payload->size(), p, s.width, strides, s.height, 0);
-  }
-  const double c1 = cpu_s();
+  });
   tjDestroy(tj);
-  return 1e3 * (c1 - c0) / double(frames.size());
+  return ms;
 }
 
 // The pipeline's own decode alone: the planes the channel needs (Y and Cb for blue) and, given
@@ -90,13 +123,18 @@ double floor_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc) {
 // pipeline sets), back to back, without making the channel. Printed beside the floor: the
 // pipeline decodes this way, the floor above is the whole image.
 double floor_needed_ms(const std::vector<Frame>& frames, int w, int h, cv::Size proc,
-                       seg::Channel channel, int first_row) {
+                       seg::Channel channel, int first_row, Pass pass) {
   seg::FrameDecoder dec(channel, proc, true);
   dec.set_first_row(first_row);
   std::string err;
-  const double c0 = cpu_s();
-  for (const auto& f : frames) dec.decode_planes(f.payload->data(), f.payload->size(), w, h, err);
-  return 1e3 * (cpu_s() - c0) / double(frames.size());
+  return timed_pass(frames, pass, [&](const Frame& f) {
+    dec.decode_planes(f.payload->data(), f.payload->size(), w, h, err);
+  });
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
 }
 
 // Naive: what a first OpenCV prototype does.
@@ -122,7 +160,7 @@ int main(int argc, char** argv) {
   int pw = 640, ph = 360, workers = 0;
   size_t naive_frames = 300;
   double surface_y = -1;  // horizontal water line in camera pixels (-1: none)
-  int floor_passes = 5;
+  int floor_passes = 5, paced_passes = 3;
   bool baseline_only = false;  // floor and naive only (the daemon bench measures the pipeline)
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -138,6 +176,7 @@ int main(int argc, char** argv) {
     else if (a == "--surface-y") surface_y = std::atof(val().c_str());
     else if (a == "--baseline-only") baseline_only = true;
     else if (a == "--floor-passes") floor_passes = std::atoi(val().c_str());
+    else if (a == "--paced-passes") paced_passes = std::atoi(val().c_str());
     else if (a == "--size") {
       std::string v = val();
       if (std::sscanf(v.c_str(), "%dx%d", &pw, &ph) != 2) usage("--size " + v + ": write WxH");
@@ -175,20 +214,26 @@ int main(int argc, char** argv) {
       const int top = std::clamp(int(std::floor(surface_y * ph_eff / fmt.height)) - 2, 0, ph_eff - 16);
       first_row = std::max(0, top - seg::Cleaner::margin(cfg));
     }
-    std::vector<double> floors, needed;
+    const int W = int(fmt.width), H = int(fmt.height);
+    std::vector<double> hot, hot_needed, paced, paced_needed;
     for (int k = 0; k < std::max(1, floor_passes); ++k) {  // interleaved: the same moments
-      floors.push_back(floor_ms(frames, int(fmt.width), int(fmt.height), {pw, ph}));
-      needed.push_back(floor_needed_ms(frames, int(fmt.width), int(fmt.height), {pw, ph}, cfg.channel, first_row));
+      hot.push_back(floor_ms(frames, W, H, {pw, ph}, Pass::hot(frames)));
+      hot_needed.push_back(floor_needed_ms(frames, W, H, {pw, ph}, cfg.channel, first_row, Pass::hot(frames)));
     }
-    std::sort(floors.begin(), floors.end());
-    std::sort(needed.begin(), needed.end());
-    const double floor = floors[floors.size() / 2];
+    for (int k = 0; k < std::max(1, paced_passes); ++k) {
+      paced.push_back(floor_ms(frames, W, H, {pw, ph}, Pass::paced(frames, fps)));
+      paced_needed.push_back(
+          floor_needed_ms(frames, W, H, {pw, ph}, cfg.channel, first_row, Pass::paced(frames, fps)));
+    }
+    const double floor = median(paced), floor_hot = median(hot);
     const double naive = naive_ms(frames, std::max<size_t>(naive_frames, 1));
     if (baseline_only) {
-      std::printf("baseline: floor_ms=%.3f floor_min_ms=%.3f floor_max_ms=%.3f floor_needed_ms=%.3f "
-                  "needed_from_row=%d naive_ms=%.3f frames=%zu source=%ux%u\n",
-                  floor, floors.front(), floors.back(), needed[needed.size() / 2], first_row, naive,
-                  frames.size(), fmt.width, fmt.height);
+      std::printf("baseline: floor_ms=%.3f floor_min_ms=%.3f floor_max_ms=%.3f floor_hot_ms=%.3f "
+                  "floor_needed_ms=%.3f floor_needed_hot_ms=%.3f needed_from_row=%d naive_ms=%.3f "
+                  "paced_fps=%.0f frames=%zu source=%ux%u\n",
+                  floor, *std::min_element(paced.begin(), paced.end()),
+                  *std::max_element(paced.begin(), paced.end()), floor_hot, median(paced_needed),
+                  median(hot_needed), first_row, naive, fps, frames.size(), fmt.width, fmt.height);
       return 0;
     }
 
@@ -225,14 +270,14 @@ int main(int argc, char** argv) {
     // per frame that went through the pipeline (a dropped frame costs only its copy)
     const double ours = 1e3 * cpu / double(std::max<size_t>(1, out));
     const double n = double(std::max<size_t>(1, st.completed));
-    std::printf("stages: decode_ms=%.3f model_ms=%.3f cleanup_ms=%.3f encode_ms=%.3f floor_ms=%.3f naive_ms=%.3f "
-                "late=%zu decode_errors=%zu\n",
+    std::printf("stages: decode_ms=%.3f model_ms=%.3f cleanup_ms=%.3f encode_ms=%.3f floor_ms=%.3f "
+                "floor_hot_ms=%.3f naive_ms=%.3f late=%zu decode_errors=%zu\n",
                 1e-6 * double(st.decode_ns) / n, 1e-6 * double(st.model_ns) / n, 1e-6 * double(st.cleanup_ns) / n,
-                1e-6 * double(st.encode_ns) / n, floor, naive, late, errors);
+                1e-6 * double(st.encode_ns) / n, floor, floor_hot, naive, late, errors);
     std::printf("capture: fps_in=%.1f fps_out=%.1f dropped=%zu cpu_ms_per_frame=%.3f floor_ratio=%.2f "
-                "naive_ratio=%.2f model=%s size=%dx%d source=%ux%u@%.0f seconds=%.0f surface_y=%.0f\n",
+                "floor_ratio_hot=%.2f naive_ratio=%.2f model=%s size=%dx%d source=%ux%u@%.0f seconds=%.0f surface_y=%.0f\n",
                 double(submitted + dropped) / in_s, double(out) / wall, dropped, ours, ours / floor,
-                naive / ours, model.c_str(), pw, ph, fmt.width, fmt.height, fps, seconds, surface_y);
+                ours / floor_hot, naive / ours, model.c_str(), pw, ph, fmt.width, fmt.height, fps, seconds, surface_y);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "poolcap-segbench: %s\n", e.what());
