@@ -7,7 +7,10 @@ smaller silhouette are not registered, default 50); ``edge_px`` (frames whose si
 this close to the left or right edge — the athlete partly out of view — are not registered,
 default 2; 0 registers them all); ``min_area_share`` (frames whose silhouette is smaller than this
 share of the session's median are not registered either — half a body need not touch the edge —
-default 0.6; 0 keeps them); ``water_line_v`` (overrides the session).
+default 0.6; 0 keeps them); ``max_gap_s`` and ``min_stretch_s`` (of what is left, a stretch
+more than ``max_gap_s`` from the next registrable frame is registered only if it lasts
+``min_stretch_s`` or holds the key frame — :mod:`.stretches`; defaults 0.1 and 0.5 s,
+``max_gap_s`` 0 keeps them all); ``water_line_v`` (overrides the session).
 
 Outputs: ``registration.npz`` (per frame and segment: ``theta_deg`` continuous, ``root_uv``,
 ``proximal_uv``/``distal_uv``, ``under_water``, ``fit``, ``exposed``, ``confidence``,
@@ -30,6 +33,7 @@ def run(ctx) -> None:
     from .outputs import save_npz, write_angles_csv
     from .pipeline import register_sequence
     from .session_input import read_session
+    from .stretches import followable
 
     model = load_model(ctx.input("model") / "model.npz")
     masks = read_session(ctx.session, ctx.params)
@@ -58,6 +62,12 @@ def run(ctx) -> None:
         use = [i for i in use if masks.area(i) >= share * typical]
     seq = masks.sequence[use]
     key = int(np.argmin(np.abs(seq - model.key_sequence))) if model.key_sequence >= 0 else 0
+    keep = followable(masks.timestamp_ns[use], key, float(ctx.params.get("max_gap_s", 0.1)),
+                      float(ctx.params.get("min_stretch_s", 0.5)))
+    islands = int(np.count_nonzero(~keep))
+    use = [i for i, k in zip(use, keep) if k]
+    seq = masks.sequence[use]
+    key = int(np.argmin(np.abs(seq - model.key_sequence))) if model.key_sequence >= 0 else 0
     sils = _LazyMasks(masks, use)
     valid = masks.valid()
     mode = ctx.params.get("mode", "default")
@@ -80,7 +90,7 @@ def run(ctx) -> None:
                            {"above_water": reg.above_water, "occluded": reg.occluded})
     png = ctx.out / "overlay.png"
     write_overlay(png, model, reg, sils, valid, seq, masks.key_frames)
-    ctx.record(params=ctx.params, outputs=[npz, csv, png], mode=mode, frames=len(use),
+    ctx.record(params=ctx.params, outputs=[npz, csv, png], mode=mode, frames=len(use), islands_left_out=islands,
                fps_cpu=float(np.nansum(np.isfinite(reg.cpu_s)) / max(np.nansum(reg.cpu_s), 1e-9)))
 
 
