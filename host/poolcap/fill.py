@@ -54,6 +54,11 @@ TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming 
 # running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as
 # a swimmer's would cost: sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at 1/30 s)
 TIME_UNIT_HZ_BY_PROFILE = {"running": 120.0}
+# Before a segment's first measured frame and after its last there is nothing to interpolate
+# between: the end value is held this long, and the frames beyond are missing, not filled. A
+# front crawl arm turns some 200°/s; held through the last 46 frames of a demo recording (the
+# near arm's recovery and entry as the swimmer left the view) the near forearm was 112-180° off.
+MAX_END_HOLD_S = 0.1
 
 
 def measured_at_key_frame(flagged: np.ndarray, theta: np.ndarray, key_index: int | None) -> np.ndarray:
@@ -84,7 +89,7 @@ def time_unit_hz(profile: str) -> float:
 
 def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smooth_measured: bool = SMOOTH_MEASURED,
                 max_gap: int | None = None, fps: float | None = None, unit_hz: float = TIME_UNIT_HZ,
-                turning: list[int] | None = None) -> Filled:
+                turning: list[int] | None = None, max_end_hold: int | None = None) -> Filled:
     """Fill the flagged frames of every column of ``theta`` (F, S) from the others.
 
     Parameters
@@ -95,6 +100,9 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
     smooth_measured : the measured frames take the spline's value too (else they are kept).
     max_gap : longest run of flagged frames to fill (None: any); longer runs stay NaN and are
         reported as missing.
+    max_end_hold : frames before the first measured frame and after the last that take its
+        (smoothed) value (None: all of them); the ones further out stay NaN, reported as missing
+        (the fill stage: :data:`MAX_END_HOLD_S`).
     turning : columns of segments that turn whole circles in one direction (front crawl and
         butterfly arms): across each gap their turns are re-counted (:func:`count_turns_across_gaps`).
     fps : the frame rate; ``p`` then applies to time in units of 1/``unit_hz`` s (None: frames;
@@ -138,6 +146,12 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
         outside = (x < lo) | (x > hi)
         ends = est[good] if smooth_measured else theta[good, s]
         est[outside] = np.interp(x[outside], x[good], ends)  # hold the end values
+        if max_end_hold is not None:
+            first, last = np.flatnonzero(good)[[0, -1]]
+            far = (np.arange(F) < first - max_end_hold) | (np.arange(F) > last + max_end_hold)
+            target &= ~far
+            missing[far, s] = True
+            out[far, s] = np.nan
         out[target, s] = est[target]
         filled[target, s] = True
         if smooth_measured:

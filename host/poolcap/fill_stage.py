@@ -3,7 +3,9 @@ motion the later stages read.
 
 Parameters (section ``[fill]``): ``p`` (0.8), ``smooth_measured`` (true: the measured frames are
 smoothed too, as the thesis's validated angles were; `fill.SMOOTH_MEASURED`), ``max_gap_s``
-(longest gap filled, default 2 s), ``min_confidence`` (segments below it count as not measured,
+(longest gap filled, default 2 s), ``max_end_hold_s`` (how long a segment's first and last
+measured values are held before and after them, default `fill.MAX_END_HOLD_S` = 0.1 s; beyond,
+missing), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
 1/this s: 20 for swimming, 120 for running, the thesis's sample rates, `fill.time_unit_hz`).
@@ -25,7 +27,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import (MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
+    from .fill import (MAX_END_HOLD_S, MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
                        turning_segments)
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
@@ -48,7 +50,8 @@ def run(ctx) -> None:
         flagged = measured_at_key_frame(flagged, src["theta_deg"], int(src["key_index"]))
     res = fill_angles(src["theta_deg"], flagged, p=p, smooth_measured=bool(ctx.params.get("smooth_measured", SMOOTH_MEASURED)), fps=fps, unit_hz=float(ctx.params.get("time_unit_hz", time_unit_hz(prof.name))),
                       turning=turning_segments(prof),
-                      max_gap=max_gap)
+                      max_gap=max_gap,
+                      max_end_hold=int(round(float(ctx.params.get("max_end_hold_s", MAX_END_HOLD_S)) * fps)))
     theta = res.theta
     jn, ja = joint_angles(prof, theta)
     # joint positions from the filled angles along the model's chain (the root as registered,

@@ -143,3 +143,19 @@ def test_the_key_frames_angles_count_as_measured():
     theta[k, 0] = np.nan
     assert measured_at_key_frame(flagged, theta, k)[k, 0]
     assert np.array_equal(measured_at_key_frame(flagged, theta, None), flagged)
+
+
+def test_the_ends_are_held_only_briefly_then_missing():
+    # an arm turning 200°/s at 120 fps, last seen 40 frames before the recording ends
+    F = 200
+    theta = (200.0 / 120.0 * np.arange(F))[:, None]
+    flagged = np.zeros((F, 1), bool)
+    flagged[:15] = True
+    flagged[160:] = True
+    res = fill_angles(theta, flagged, fps=120.0, max_end_hold=12)
+    assert res.filled[3:15, 0].all() and res.filled[160:172, 0].all()  # held 12 frames either end
+    assert np.isnan(res.theta[:3, 0]).all() and res.missing[:3, 0].all()
+    assert np.isnan(res.theta[172:, 0]).all() and res.missing[172:, 0].all() and not res.filled[172:, 0].any()
+    assert np.isfinite(res.theta[3:172, 0]).all()
+    held = fill_angles(theta, flagged, fps=120.0)  # the default: every end frame held
+    assert np.isfinite(held.theta).all() and abs(held.theta[-1, 0] - theta[159, 0]) < 1.0

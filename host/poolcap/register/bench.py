@@ -63,7 +63,7 @@ def clicked_model(scene, k: int):
 def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
-    from ..fill import MIN_CONFIDENCE, fill_angles, measured_at_key_frame, outliers, time_unit_hz
+    from ..fill import MAX_END_HOLD_S, MIN_CONFIDENCE, fill_angles, measured_at_key_frame, outliers, time_unit_hz
     from ..sides import identify, relabel, untangle_limbs
 
     prof = body.profile(scene.profile)
@@ -79,7 +79,8 @@ def finish(reg, scene, k: int):
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     flagged = measured_at_key_frame(flagged, theta, k)
-    return fill_angles(theta, flagged, fps=scene.fps, unit_hz=time_unit_hz(prof.name)).theta
+    return fill_angles(theta, flagged, fps=scene.fps, unit_hz=time_unit_hz(prof.name),
+                       max_end_hold=int(round(MAX_END_HOLD_S * scene.fps))).theta
 
 
 OUTLIERS = True  # as the fill stage does by default
