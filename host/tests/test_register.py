@@ -182,6 +182,30 @@ def test_a_thigh_cannot_swing_up_along_the_trunk():
         assert S.prior(pose, t, lam, limited, rig.parent, *rest) == pytest.approx(S.LIMIT_PX_PER_DEG * outside), turn
 
 
+def test_a_swimmers_shank_cannot_fold_back_along_the_thigh_a_runners_can():
+    # demo recordings: the lower legs, lost by the segmentation at the image's edge as the
+    # swimmer came into view, were tracked folded back onto the thighs (shanks 130-150° off);
+    # a swimmer's knee bends 110° at most here, a runner's 170°
+    from poolcap.model.template import neutral_pose
+    from poolcap.register import search as S
+
+    for prof, shank, foot, limit in ((body.FRONT_CRAWL, "shank_r", "foot_r", 110.0),
+                                     (body.BUTTERFLY, "shank", "foot", 110.0),
+                                     (body.RUNNING, "shank_r", "foot_r", 170.0)):
+        rig = Rig.from_model(template_model(prof, neutral_pose(prof, 1))[0])
+        tr = Tracker(rig, (H, W))
+        r, t = rig.rest_pose()
+        lam, limited, *rest = tr._prior_args(0.0)  # the limits alone
+        sh, ft, th = prof.index(shank), prof.index(foot), int(rig.parent[prof.index(shank)])
+        for bend in (100.0, 140.0):
+            pose = t.copy()
+            pose[sh] = t[th] - rig.facing * bend  # knee flexion: the shank turns back behind the thigh
+            pose[ft] = t[ft] + (pose[sh] - t[sh])  # the foot follows (the ankle as it was)
+            outside = max(0.0, bend - limit)
+            assert S.prior(pose, t, lam, limited, rig.parent, *rest) == pytest.approx(S.LIMIT_PX_PER_DEG * outside), \
+                (prof.name, bend)
+
+
 def test_the_elbow_slides_out_of_a_compensating_bend():
     # upper arm +7° and forearm -12° keep the hand where it was: each segment alone is at its best
     # there; the coupled move (the elbow sliding, the forearm's far end held) undoes it

@@ -36,8 +36,13 @@ JOINT_LIMITS = {
 }
 
 
-# Two points per model pixel (see _quincunx): exact at the key frame, but measured worse when
-# tracking the rendered scenes (make bench-register), so off.
+# Two points per model pixel (see _quincunx): exact at the key frame and hole-free when turned
+# (a turned pixel grid rounded back to pixels loses 2.4 % of them at 10°, 17 % at 45°, and eq. 7
+# counts the holes), but measured worse when tracking the rendered scenes (make bench-register),
+# so off. Measured again against the tracker of December 2026 (bench, three renderings each):
+# sprint hip 2.71 -> 1.99° and front crawl hip 1.47 -> 1.30°, but the near forearm lost for a
+# stretch (3.64 -> 8.01°), the sprint's far leg worse (shank 2.07 -> 3.57°), 128 -> 83 frames/s;
+# only for the core's search: sprint hip 2.17°, 65 frames of swapped legs in front crawl.
 QUINCUNX = False
 BAND_PX = 3.0  # fine searches count only the points this close to a segment's outline
 
@@ -109,14 +114,26 @@ def facing(prof, rest) -> int:
     return 1 if np.cos(np.deg2rad(rest[trunk])) >= 0 else -1
 
 
+# A swimmer's knee bends far less than a runner's: a flutter or dolphin kick flexes it by some
+# 30-80°; 110° leaves room. With the runner's 170°, the lower legs that the segmentation lost at
+# the image's edge as a demo swimmer came into view were tracked folded back along the thighs
+# (shanks 130-150° off for 40 frames). Five demo recordings re-registered, RMSE: shanks
+# 5-34° -> 3-8°, feet 22-45° -> 5-25°, arms within ±2° but for chaos either way (one far forearm
+# 22 -> 28°, one near hand 36 -> 15°); the rendered bench scenes (knees -2 to -32°) change by
+# 0.05° at most but for one near shank's largest error, 1.8 -> 3.3°.
+JOINT_LIMITS_BY_PROFILE = {"front_crawl": {"knee": ("abs", -110.0, 15.0)},
+                           "butterfly": {"knee": ("abs", -110.0, 15.0)}}
+
+
 def _limits(prof, rest, parent) -> dict:
     face = facing(prof, rest)
+    limits = {**JOINT_LIMITS, **JOINT_LIMITS_BY_PROFILE.get(prof.name, {})}
     lim, lo, hi = [], [], []
     for i, s in enumerate(prof.segments):
         key = s.joint.split("_")[0]
-        if parent[i] < 0 or key not in JOINT_LIMITS:
+        if parent[i] < 0 or key not in limits:
             continue
-        kind, a, b = JOINT_LIMITS[key]
+        kind, a, b = limits[key]
         if kind == "rest":
             base = (rest[i] - rest[parent[i]] + 180.0) % 360.0 - 180.0
             a, b = base + a, base + b
