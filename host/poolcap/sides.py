@@ -45,11 +45,21 @@ def _slope(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[float, float]:
     return float(np.sum(w * tc * (y - np.average(y, weights=w))) / np.sum(w * tc * tc)), float(w.mean())
 
 
+# The limbs whose crossings are untangled, by their first segment. Legs only: in a flutter or
+# dolphin kick the legs swing past each other in opposite directions, so the slopes at a touch
+# point tell a crossing from a bounce. Front crawl arms turn the same way round, half a turn
+# apart: where two of their segments' angles meet, their slopes are alike, and the test can
+# choose wrong. It did in one of six demo recordings, exchanging the forearms for 155 frames
+# (forearm RMSE 19 / 16 -> 80 / 70°); in the other five and over nine rendered front crawl
+# scenes untangling the arms changed nothing.
+UNTANGLED_LIMBS = ("thigh",)
+
+
 def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
                        near_deg: float = 6.0, window: int = 10, gap: int = 2, margin: float = 0.3,
                        unseen_weight: float = 0.3, level: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Relabel the segments at ``level`` of a limb pair (0: thighs, upper arms; 1: shanks,
-    forearms; 2: feet, hands) where the registration made them bounce off each other instead of
+    """Relabel the segments at ``level`` of the legs (0: thighs; 1: shanks; 2: feet; the limbs in
+    ``UNTANGLED_LIMBS``) where the registration made them bounce off each other instead of
     crossing.
 
     In a side view two thighs that cross are one shape for a few frames; when they part, the
@@ -77,6 +87,8 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     t = np.arange(F, dtype=float)
     for k, (R, L) in enumerate(pairs):
         if level >= min(len(R), len(L)):
+            continue
+        if prof.names[R[0]].rsplit("_", 1)[0] not in UNTANGLED_LIMBS:
             continue
         r, l_ = R[level], L[level]
         ad = np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0)

@@ -2,8 +2,8 @@
 
 Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchange shows as a
 jump), then the segments the registration made bounce off each other where they crossed, level by
-level: thighs or upper arms, then shanks or forearms, then feet or hands
-(:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell).
+level: thighs, then shanks (:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell;
+the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``velocity_weight`` (1.0), ``margin_deg`` (2.0).

@@ -118,3 +118,33 @@ def test_shanks_that_bounced_are_crossed_back_with_the_thighs_right():
     assert np.percentile(np.abs(fixed[:, [s_r, s_l]] - truth[:, [s_r, s_l]]), 95) < 2.0
     assert flags[bounced & ~near, s_l].all() and not flags[bounced & ~near, s_r].any()  # the flag moved with its shank
     assert np.array_equal(fixed[:, [R[2], L[2]]], est[:, [R[2], L[2]]])  # the feet are not untangled
+
+
+def test_arms_are_left_to_the_whole_limb_identification():
+    # front crawl arms turn the same way round, half a turn apart: where their forearms' angles
+    # meet, the slopes are alike and the crossing test can choose wrong (a demo recording: the
+    # forearms exchanged for 155 frames). The same bounce that is put back on the thighs is left
+    # on the arms (the whole-limb identification is theirs).
+    from poolcap import sides
+
+    prof, truth = crossing_legs(n=240)
+    (R, L), (AR, AL) = limb_pairs(prof)
+    est = truth.copy()
+    est[:, AR[1]], est[:, AL[1]] = truth[:, R[0]] - 180, truth[:, L[0]] - 180  # forearms swinging as the thighs
+    cross = np.nonzero(np.diff(np.sign(est[:, R[0]] - est[:, L[0]])))[0]
+    a, b = cross[1] + 1, cross[3] + 1
+    bounced = est.copy()
+    for r, l_ in ((R[0], L[0]), (AR[1], AL[1])):
+        bounced[a:b, r], bounced[a:b, l_] = est[a:b, l_].copy(), est[a:b, r].copy()
+    seen = np.ones_like(est, bool)
+    fixed, crossed = sides.untangle_crossings(bounced, seen, prof, key_index=0, level=0)
+    assert crossed[a + 3:b - 3, 0].all()  # the thighs put back
+    fixed, crossed = sides.untangle_crossings(bounced, seen, prof, key_index=0, level=1)
+    assert not crossed[:, 1].any() and np.array_equal(fixed[:, [AR[1], AL[1]]], bounced[:, [AR[1], AL[1]]])
+    saved = sides.UNTANGLED_LIMBS
+    try:  # with the arms untangled too, the same forearms would have been exchanged
+        sides.UNTANGLED_LIMBS = ("thigh", "upper_arm")
+        _, crossed = sides.untangle_crossings(bounced, seen, prof, key_index=0, level=1)
+        assert crossed[a + 3:b - 3, 1].all()
+    finally:
+        sides.UNTANGLED_LIMBS = saved
