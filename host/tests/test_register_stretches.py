@@ -31,7 +31,7 @@ def test_the_key_frames_stretch_is_kept_however_short_and_long_ones_elsewhere_to
     keep = followable(times(frames), key_index=5)  # the key in the 20-frame island (0.16 s)
     assert keep[:20].all() and keep[20:120].all()  # the 100-frame stretch lasts 0.83 s
     assert not keep[120:].any()  # 10 frames, 0.08 s, no key
-    assert followable(times(frames), key_index=5, max_gap_s=0).all()
+    assert followable(times(frames), key_index=5, stretch_gap_s=0).all()
 
 
 def _masks_with_an_island(n_island=4, gap_frames=36, n_main=36):

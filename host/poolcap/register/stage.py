@@ -7,10 +7,10 @@ smaller silhouette are not registered, default 50); ``edge_px`` (frames whose si
 this close to the left or right edge — the athlete partly out of view — are not registered,
 default 2; 0 registers them all); ``min_area_share`` (frames whose silhouette is smaller than this
 share of the session's median are not registered either — half a body need not touch the edge —
-default 0.6; 0 keeps them); ``max_gap_s`` and ``min_stretch_s`` (of what is left, a stretch
-more than ``max_gap_s`` from the next registrable frame is registered only if it lasts
+default 0.6; 0 keeps them); ``stretch_gap_s`` and ``min_stretch_s`` (of what is left, a stretch
+more than ``stretch_gap_s`` from the next registrable frame is registered only if it lasts
 ``min_stretch_s`` or holds the key frame — :mod:`.stretches`; defaults 0.1 and 0.5 s,
-``max_gap_s`` 0 keeps them all); ``water_line_v`` (overrides the session).
+``stretch_gap_s`` 0 keeps them all); ``water_line_v`` (overrides the session).
 
 Outputs: ``registration.npz`` (per frame and segment: ``theta_deg`` continuous, ``root_uv``,
 ``proximal_uv``/``distal_uv``, ``under_water``, ``fit``, ``exposed``, ``confidence``,
@@ -60,14 +60,16 @@ def run(ctx) -> None:
     if share > 0:
         typical = float(np.median([masks.area(i) for i in use]))
         use = [i for i in use if masks.area(i) >= share * typical]
-    seq = masks.sequence[use]
-    key = int(np.argmin(np.abs(seq - model.key_sequence))) if model.key_sequence >= 0 else 0
-    keep = followable(masks.timestamp_ns[use], key, float(ctx.params.get("max_gap_s", 0.1)),
+
+    def key_of(use) -> int:  # the registered frame nearest the model's key frame
+        return int(np.argmin(np.abs(masks.sequence[use] - model.key_sequence))) if model.key_sequence >= 0 else 0
+
+    keep = followable(masks.timestamp_ns[use], key_of(use), float(ctx.params.get("stretch_gap_s", 0.1)),
                       float(ctx.params.get("min_stretch_s", 0.5)))
     islands = int(np.count_nonzero(~keep))
     use = [i for i, k in zip(use, keep) if k]
     seq = masks.sequence[use]
-    key = int(np.argmin(np.abs(seq - model.key_sequence))) if model.key_sequence >= 0 else 0
+    key = key_of(use)
     sils = _LazyMasks(masks, use)
     valid = masks.valid()
     mode = ctx.params.get("mode", "default")

@@ -9,7 +9,7 @@ wrong there (a demo recording: frames 541-549 and 578-582 before the main run fr
 frames apart; the near upper arm 113-180° off in all twelve, most of that segment's squared
 error over the whole recording).
 
-So the frames are split wherever two registrable frames lie more than ``max_gap_s`` apart; the
+So the frames are split wherever two registrable frames lie more than ``stretch_gap_s`` apart; the
 stretch holding the key frame is kept, and so is every other stretch at least ``min_stretch_s``
 long; the short islands are left out, as the frames around them were.
 """
@@ -19,26 +19,26 @@ from __future__ import annotations
 import numpy as np
 
 
-def split(timestamp_ns: np.ndarray, max_gap_s: float) -> list[np.ndarray]:
+def split(timestamp_ns: np.ndarray, stretch_gap_s: float) -> list[np.ndarray]:
     """Indices of the stretches, in order: a new one wherever the next frame is over
-    ``max_gap_s`` after the last."""
+    ``stretch_gap_s`` after the last."""
     t = np.asarray(timestamp_ns, np.int64)
     if len(t) == 0:
         return []
-    cuts = np.nonzero(np.diff(t) > max_gap_s * 1e9)[0] + 1
+    cuts = np.nonzero(np.diff(t) > stretch_gap_s * 1e9)[0] + 1
     return np.split(np.arange(len(t)), cuts)
 
 
-def followable(timestamp_ns: np.ndarray, key_index: int, max_gap_s: float = 0.1,
+def followable(timestamp_ns: np.ndarray, key_index: int, stretch_gap_s: float = 0.1,
                min_stretch_s: float = 0.5) -> np.ndarray:
     """Which frames to register (bool per frame): the key frame's stretch, and every stretch of
-    at least ``min_stretch_s``. ``max_gap_s`` <= 0 keeps every frame."""
+    at least ``min_stretch_s``. ``stretch_gap_s`` <= 0 keeps every frame."""
     t = np.asarray(timestamp_ns, np.int64)
     keep = np.zeros(len(t), bool)
-    if max_gap_s <= 0:
+    if stretch_gap_s <= 0:
         keep[:] = True
         return keep
-    for run in split(t, max_gap_s):
+    for run in split(t, stretch_gap_s):
         span_s = (t[run[-1]] - t[run[0]]) / 1e9
         if key_index in run or span_s >= min_stretch_s:
             keep[run] = True
