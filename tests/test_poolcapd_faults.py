@@ -3,6 +3,7 @@ a full disk. Each runs the real daemon under the replay device and reads the sto
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 
@@ -75,6 +76,49 @@ def test_injected_drops_are_counted_exactly(build_dir, scene, tmp_path):
     assert sum(e.detail["count"] for e in drops) == len(injected)
     assert all(e.detail["reason"] == "driver" for e in drops)
     assert {e.sequence for e in drops} == {53, 201, 334}  # the first frame after each gap
+
+
+def _record_through_freezes(build_dir, scene, root, buffers: str, freezes: int, freeze_s: float):
+    """Record while the whole daemon is frozen (SIGSTOP) now and then, as a virtual machine or a
+    board under load deschedules it: the replay camera's frames keep falling due meanwhile and
+    fill the buffers queued to it, as a real camera's DMA does. Returns the session."""
+    root.mkdir()
+    conf = write_config(root / "poolcapd.conf", root, camera={"buffers": buffers})
+    d = Daemon(build_dir, root, scene, conf, pace="timestamps", loop="1")
+    try:
+        d.wait_camera()
+        name = d.ctl("start")["session"]
+        time.sleep(0.5)
+        for _ in range(freezes):
+            d.proc.send_signal(signal.SIGSTOP)
+            time.sleep(freeze_s)
+            d.proc.send_signal(signal.SIGCONT)
+            time.sleep(0.6)
+        d.ctl("stop")
+    finally:
+        d.proc.send_signal(signal.SIGCONT)
+        assert d.stop() == 0
+    return Session(root / "store" / name)
+
+
+def test_the_driver_queue_rides_out_a_150_ms_freeze_of_the_whole_daemon(build_dir, scene, tmp_path):
+    """camera.buffers = auto is 250 ms of frames (30 at 120 fps): the development machine's own
+    stalls reached 218 ms, and 125 ms of buffers lost frames in them (make bench-capture)."""
+    s = _record_through_freezes(build_dir, scene, tmp_path / "auto", "auto", freezes=4, freeze_s=0.15)
+    seqs = np.array([f.sequence for f in s.frames()])
+    assert s.drops() == 0 and not s.events("drop")
+    assert np.all(np.diff(seqs) == 1) and len(seqs) > 3 * 120  # 2 s pre-trigger + 2.5 s, every frame
+
+
+def test_a_short_driver_queue_loses_frames_in_the_same_freezes_and_counts_them(build_dir, scene, tmp_path):
+    # The control for the test above: the freezes are real, and what a short queue loses is
+    # counted as drop events, never silent.
+    s = _record_through_freezes(build_dir, scene, tmp_path / "short", "8", freezes=4, freeze_s=0.15)
+    seqs = np.array([f.sequence for f in s.frames()])
+    lost = int(np.sum(np.diff(seqs) - 1))
+    assert lost > 0
+    assert sum(e.detail["count"] for e in s.events("drop")) == lost
+    assert all(e.detail["reason"] == "driver" for e in s.events("drop"))
 
 
 def test_corrupt_mjpeg_frames_are_skipped_and_counted(build_dir, scene, tmp_path):

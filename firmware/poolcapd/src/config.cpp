@@ -163,7 +163,7 @@ const std::vector<Key>& keys() {
        c.camera.fps = x;
        return "";
      }},
-    {"camera", "buffers", "auto", "buffers queued to the driver, or auto: 125 ms of frames (15 at 120 fps)",
+    {"camera", "buffers", "auto", "buffers queued to the driver, or auto: 250 ms of frames (30 at 120 fps)",
      [](Config& c, const std::string& v) -> std::string {
        if (v == "auto") {
          c.camera.buffers = 0;

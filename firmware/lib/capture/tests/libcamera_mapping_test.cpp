@@ -85,13 +85,15 @@ TEST(RequestBook, OutOfOrderCompletionIsNoticed) {
 }
 
 // The driver's queue is sized in time (capture.h): the same slack at every frame rate.
-TEST(QueueBuffers, AutoGivesAnEighthOfASecondOfFrames) {
+TEST(QueueBuffers, AutoGivesAQuarterOfASecondOfFrames) {
   CaptureSettings s;
   s.fps = 120;
-  EXPECT_EQ(queue_buffers(s), 15u);
+  EXPECT_EQ(queue_buffers(s), 30u);
   s.fps = 60;
-  EXPECT_EQ(queue_buffers(s), 8u);
-  s.fps = 25;  // a slow camera still gets a few
+  EXPECT_EQ(queue_buffers(s), 15u);
+  s.fps = 25;  // 6.25 frames: rounded up
+  EXPECT_EQ(queue_buffers(s), 7u);
+  s.fps = 10;  // a slow camera still gets a few
   EXPECT_EQ(queue_buffers(s), 4u);
   s.fps = 1000;  // VIDEO_MAX_FRAME
   EXPECT_EQ(queue_buffers(s), 32u);

@@ -27,10 +27,12 @@ struct CaptureSettings {
 
 // How much the capture thread may be late before the driver drops a frame: the queued buffers'
 // worth of time. A count fixed for 30 fps gives 120 fps a quarter of the slack; on a loaded board
-// the thread is descheduled for tens of ms at a time (make bench-capture measured stalls of the
-// whole development machine of 80-122 ms), so the default is set in time: 125 ms of frames, 4..32 buffers
-// (VIDEO_MAX_FRAME is 32). At 120 fps that is 15 buffers, about 27 MB of 1280x720 MJPEG buffers.
-constexpr double kQueueSeconds = 0.125;
+// the thread is descheduled for tens of ms at a time, and make bench-capture measured stalls of the
+// whole development machine of 80-218 ms (125 ms of buffers lost frames in the longest), so the
+// default is set in time: 250 ms of frames, 4..32 buffers (VIDEO_MAX_FRAME and uvcvideo's limit
+// are 32). At 120 fps that is 30 buffers, about 55 MB of 1280x720 MJPEG buffers (uvcvideo sizes
+// each at width x height x 2); at 60 fps 15.
+constexpr double kQueueSeconds = 0.25;
 inline unsigned queue_buffers(const CaptureSettings& s) {
   if (s.buffers) return s.buffers < 2 ? 2u : s.buffers;
   const double n = s.fps * kQueueSeconds;
