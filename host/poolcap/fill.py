@@ -49,6 +49,20 @@ class Filled:
 # background (confidence ~0.3) and its angle is the prior's guess. Measured on the rendered scenes
 # (make bench-register): front crawl feet 11.1° / 5.4° -> 2.4° / 2.7° RMSE, nothing else worse.
 MIN_CONFIDENCE = 0.5
+# ... unless the silhouette still pins the angle (register/pinned.py): eq. 7 rises, when the
+# segment is turned 3°, by at least this share of a perfectly fitting rod's rise. An arm entering
+# the water through its splash fits half its pixels and is placed within 1-3° (rise 0.6-2.3);
+# the feet at the same confidence rise under 0.3.
+MIN_PINNED = 0.5
+
+
+def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_confidence: float = MIN_CONFIDENCE,
+              min_pinned: float = MIN_PINNED) -> np.ndarray:
+    """Measured angles to fill like flagged ones: low confidence, and not pinned by the outline."""
+    low = confidence < min_confidence
+    if pinned is not None and np.shape(pinned) == np.shape(confidence):
+        low &= ~(np.nan_to_num(pinned, nan=-np.inf) >= min_pinned)
+    return low
 SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
 TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
 # running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as

@@ -6,7 +6,8 @@ smoothed too, as the thesis's validated angles were; `fill.SMOOTH_MEASURED`), ``
 (longest gap filled, default 2 s), ``max_end_hold_s`` (how long a segment's first and last
 measured values are held before and after them, default `fill.MAX_END_HOLD_S` = 0.1 s; beyond,
 missing), ``min_confidence`` (segments below it count as not measured,
-default `fill.MIN_CONFIDENCE` = 0.5), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
+default `fill.MIN_CONFIDENCE` = 0.5, unless the silhouette still pins their angle: ``min_pinned``,
+default `fill.MIN_PINNED` = 0.5, the registration's ``pinned``; a large value turns that off), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
 1/this s: 20 for swimming, 120 for running, the thesis's sample rates, `fill.time_unit_hz`).
 
@@ -27,8 +28,8 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import (MAX_END_HOLD_S, MIN_CONFIDENCE, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
-                       turning_segments)
+    from .fill import (MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
+                       turning_segments, untrusted)
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -42,7 +43,10 @@ def run(ctx) -> None:
     ts = src["timestamp_ns"]
     fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 1.0
     max_gap = int(round(float(ctx.params.get("max_gap_s", 2.0)) * fps))
-    flagged = src["above_water"] | src["occluded"] | (src["confidence"] < float(ctx.params.get("min_confidence", MIN_CONFIDENCE)))
+    flagged = src["above_water"] | src["occluded"] | untrusted(
+        src["confidence"], src["pinned"] if "pinned" in src else None,
+        min_confidence=float(ctx.params.get("min_confidence", MIN_CONFIDENCE)),
+        min_pinned=float(ctx.params.get("min_pinned", MIN_PINNED)))
     flagged |= ~np.isfinite(src["theta_deg"])
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))

@@ -29,6 +29,7 @@ def run(ctx) -> None:
     prof = body.profile(str(reg["profile"]))
     out = dict(reg)
     per_segment = ("under_water", "fit", "exposed", "confidence", "above_water", "occluded", "proximal_uv", "distal_uv")
+    per_segment += ("pinned",) if "pinned" in reg else ()  # registrations before it lack it
     key_frame = int(reg["key_index"])
 
     def follow(exchanged, level=None):

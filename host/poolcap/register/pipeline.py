@@ -32,6 +32,9 @@ class Registration:
     mode: str
     refits: np.ndarray = field(default_factory=lambda: np.zeros(0))
     params: dict = field(default_factory=dict)
+    # (F, S) where the confidence is low: how firmly the silhouette still holds the angle
+    # (pinned.py; NaN where not measured)
+    pinned: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def above_water(self) -> np.ndarray:
@@ -150,6 +153,12 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     tp = TrackParams.from_dict(p)
     p.setdefault("above_water_below", tp.above_water_below)
     p.setdefault("occluded_below", tp.occluded_below)
-    return Registration(names=rig.prof.names, root_uv=root, theta=theta, proximal=prox, distal=dist,
-                        under_water=stats[..., 1] / tot, fit=stats[..., 2] / val, exposed=stats[..., 3] / val,
-                        objective=obj, cpu_s=cpu, mode=mode, refits=refits, params=p)
+    reg = Registration(names=rig.prof.names, root_uv=root, theta=theta, proximal=prox, distal=dist,
+                       under_water=stats[..., 1] / tot, fit=stats[..., 2] / val, exposed=stats[..., 3] / val,
+                       objective=obj, cpu_s=cpu, mode=mode, refits=refits, params=p)
+    from ..fill import MIN_CONFIDENCE
+    from .pinned import pinned_where
+
+    low = (reg.confidence < MIN_CONFIDENCE) & ~reg.above_water & ~reg.occluded
+    reg.pinned = pinned_where(rig, sils, valid_of, root, theta, low)
+    return reg

@@ -14,7 +14,8 @@ more than ``stretch_gap_s`` from the next registrable frame is registered only i
 
 Outputs: ``registration.npz`` (per frame and segment: ``theta_deg`` continuous, ``root_uv``,
 ``proximal_uv``/``distal_uv``, ``under_water``, ``fit``, ``exposed``, ``confidence``,
-``above_water``, ``occluded``; per frame ``objective_px``, ``cpu_s``), ``segment_angles.csv``,
+``pinned`` (where the confidence is below 0.5: how firmly the silhouette still holds the angle,
+:mod:`.pinned`; NaN elsewhere), ``above_water``, ``occluded``; per frame ``objective_px``, ``cpu_s``), ``segment_angles.csv``,
 ``overlay.png`` (the fitted model on eight silhouettes, and on the key frames when their
 sequences were registered).
 """
@@ -85,7 +86,7 @@ def run(ctx) -> None:
     npz = save_npz(ctx.out / "registration.npz", segment_names=np.array(reg.names), sequence=seq,
                    timestamp_ns=masks.timestamp_ns[use], theta_deg=reg.theta, root_uv=reg.root_uv,
                    proximal_uv=reg.proximal, distal_uv=reg.distal, under_water=reg.under_water, fit=reg.fit,
-                   exposed=reg.exposed, confidence=reg.confidence, above_water=reg.above_water,
+                   exposed=reg.exposed, confidence=reg.confidence, pinned=reg.pinned, above_water=reg.above_water,
                    occluded=reg.occluded, objective_px=reg.objective, cpu_s=reg.cpu_s,
                    key_index=np.array(key), mode=np.array(mode), profile=np.array(model.profile))
     csv = write_angles_csv(ctx.out / "segment_angles.csv", reg.names, seq, masks.timestamp_ns[use], reg.theta,

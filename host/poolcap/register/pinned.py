@@ -1,0 +1,75 @@
+"""Is a segment's angle pinned by the silhouette, whatever its share of matching pixels?
+
+The confidence (fit x under-water share x exposure) says how much of a segment agrees with the
+silhouette, not how well that agreement fixes its angle. An arm entering the water through its
+own splash fits half its pixels (confidence 0.3-0.5) and is still placed within 1-3°: the outline
+it does match holds it. A foot skimming the surface at the same confidence sits on nothing of its
+own, where the pull to the prediction left it, 20-50° off. What tells them apart is how much eq. 7
+rises when the segment, with everything hanging from it, is turned a little: on the rendered front
+crawl (three renderings, every under-water frame with confidence below 0.5) the forearms' rise
+was 0.6-2.3 of a perfectly fitting rod's, every foot's and hand's under 0.3.
+
+``pinned`` is that rise, the lesser of the two directions, as a share of a rod's: a rod of length
+L turned by d radians about its joint uncovers L²d/2 pixels and covers as many.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .rig import Rig, rot
+
+TURN_DEG = 3.0
+
+
+def _points(rig: Rig, J: np.ndarray, theta: np.ndarray, segs) -> np.ndarray:
+    R = rot(theta)
+    return np.concatenate([rig.pts[rig.off[i]:rig.off[i + 1]] @ R[i].T + J[i] for i in segs])
+
+
+def pinned(rig: Rig, sil: np.ndarray, valid: np.ndarray, root_uv, theta, seg: int, turn_deg: float = TURN_DEG) -> float:
+    """eq. 7's rise when ``seg`` and its subtree turn by +-turn_deg about its joint (the lesser), over
+    the rise of a perfectly fitting rod of the segment's length."""
+    sub = rig.subtrees[seg]
+    others = [i for i in range(rig.n) if i not in set(sub.tolist())]
+    h, w = sil.shape
+    poses = []
+    for d in (0.0, -turn_deg, turn_deg):
+        th = np.asarray(theta, float).copy()
+        th[sub] += d
+        J = rig.joints(root_uv, th)
+        poses.append(np.floor(_points(rig, J, th, sub) + 0.5).astype(int))
+    allp = np.concatenate(poses)
+    lo = np.maximum(allp.min(axis=0) - 1, 0)
+    hi = np.minimum(allp.max(axis=0) + 2, [w, h])
+    if np.any(hi <= lo):
+        return float("nan")
+    box = (slice(lo[1], hi[1]), slice(lo[0], hi[0]))
+    f = sil[box].astype(bool)
+    v = valid[box].astype(bool)
+    rest = np.zeros(f.shape, bool)
+    if others:
+        J = rig.joints(root_uv, np.asarray(theta, float))
+        q = np.floor(_points(rig, J, np.asarray(theta, float), others) + 0.5).astype(int) - lo
+        ok = (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] < f.shape[1]) & (q[:, 1] < f.shape[0])
+        rest[q[ok, 1], q[ok, 0]] = True
+    mism = []
+    for p in poses:
+        g = rest.copy()
+        q = p - lo
+        ok = (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] < f.shape[1]) & (q[:, 1] < f.shape[0])
+        g[q[ok, 1], q[ok, 0]] = True
+        mism.append(int(np.count_nonzero((g != f) & v)))
+    rod = rig.length_px[seg] ** 2 * np.deg2rad(turn_deg)
+    return (min(mism[1], mism[2]) - mism[0]) / max(rod, 1.0)
+
+
+def pinned_where(rig: Rig, sils, valid_of, root_uv: np.ndarray, theta: np.ndarray, todo: np.ndarray) -> np.ndarray:
+    """``pinned`` for the (frame, segment) pairs marked in ``todo`` (F, S); NaN elsewhere."""
+    out = np.full(todo.shape, np.nan)
+    for f in np.nonzero(todo.any(axis=1))[0]:
+        if not (np.all(np.isfinite(theta[f])) and np.all(np.isfinite(root_uv[f]))):
+            continue
+        for i in np.nonzero(todo[f])[0]:
+            out[f, i] = pinned(rig, sils[f], valid_of(f), root_uv[f], theta[f], int(i))
+    return out
