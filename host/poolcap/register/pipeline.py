@@ -159,6 +159,9 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     from ..fill import MIN_CONFIDENCE
     from .pinned import pinned_where
 
-    low = (reg.confidence < MIN_CONFIDENCE) & ~reg.above_water & ~reg.occluded
-    reg.pinned = pinned_where(rig, sils, valid_of, root, theta, low)
+    # Limbs only: the core's subtree is the whole upper body, whose arms would pin a trunk that
+    # entered the view tilted 20° wrong (a demo recording's first frames).
+    limb = np.isin(np.arange(n), rig.limbs)
+    low = (reg.confidence < MIN_CONFIDENCE) & ~reg.above_water & ~reg.occluded & limb
+    reg.pinned = pinned_where(rig, sils, valid_of, root, theta, low, cpu_s=reg.cpu_s)
     return reg
