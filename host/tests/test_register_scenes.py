@@ -29,8 +29,9 @@ BOUNDS = {
                     "foot_r": 5.5, "foot_l": 4.5,  # target 4 / 4
                     # target 2 / 2 / 6: the arms are still lost for a few frames now and then as
                     # they leave the water, and the far arm behind the trunk bends at the elbow
-                    # where nothing shows it
-                    "upper_arm_r": 3.0, "forearm_r": 5.5, "hand_r": 7.0,
+                    # where nothing shows it. forearm_r: 3.64 until the fill kept the angles the
+                    # silhouette pins (register/pinned.py), 2.62 since
+                    "upper_arm_r": 3.0, "forearm_r": 3.2, "hand_r": 7.0,
                     "upper_arm_l": 3.2, "forearm_l": 3.3, "hand_l": 6.0},
     "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
                   "upper_arm": 2.5, "forearm": 3.3, "hand": 6.0},  # target 2 / 2

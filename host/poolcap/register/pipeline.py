@@ -8,6 +8,7 @@ under water / on the silhouette / exposed, and the flags derived from them.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +84,20 @@ def _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu) -> 
         cpu[b] += time.process_time() - t0  # counted where it was caused: the speed stays honest
 
 
+@contextmanager
+def _opencv_on_one_thread():
+    """The tracker is one core by design; OpenCV's thread pool on its small regions (the blob
+    labelling of the lost-limb test) only added CPU: 0.91 against 0.47 ms a call."""
+    import cv2
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(before)
+
+
 def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: str = "default",
                       params: dict | None = None, frames: list[int] | None = None,
                       progress=None) -> Registration:
@@ -92,6 +107,12 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     answer) and runs forward to the end, then backward to the start. ``frames`` restricts the
     work to a subset (the rest are NaN), e.g. for the slow mode.
     """
+    with _opencv_on_one_thread():
+        return _register_sequence(sils, valids, model, key_index=key_index, mode=mode, params=params,
+                                  frames=frames, progress=progress)
+
+
+def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, frames, progress) -> Registration:
     rig = Rig.from_model(model)
     F = len(sils)
     shape = sils[0].shape

@@ -509,6 +509,8 @@ class Tracker:
             return set()
         roi = np.ascontiguousarray(lost[y0:y0 + h0, x0:x0 + w0]).view(np.uint8)
         thick = cv2.morphologyEx(roi, cv2.MORPH_OPEN, self._blob_kernel)
+        if not cv2.countNonZero(thick):  # only slivers: so on seven frames in ten of front crawl
+            return set()
         n, _, stats, _ = cv2.connectedComponentsWithStats(thick, connectivity=8, ltype=cv2.CV_32S)
         stats[:, 0] += x0 + (self._box[1].start or 0)  # ``lost`` is the box's (see _recover)
         stats[:, 1] += y0 + (self._box[0].start or 0)
