@@ -5,8 +5,9 @@ the body) with MATLAB's ``csaps`` at smoothing parameter ``p = 0.8``; this is th
 spline (the ``csaps`` package implements de Boor's algorithm as MATLAB does). ``p`` depends on
 the spacing of the samples (the roughness term scales with its cube), so it is given for time in
 units of the thesis's own sample spacing: 1/20 s for swimming (TIME_UNIT_HZ: its front crawl was
-every third frame of 60 fps video, and its butterfly 24 frames of a cycle, about the same) and 1/120 s
-for running (its 120 fps frames), with frames as the abscissa. At 120 fps with frames as the
+every third frame of 60 fps video, and its butterfly 24 frames of a cycle, about the same) and 1/60 s
+for running (half its 120 fps frame interval: at the interval itself the registration's
+frame-to-frame noise passed through, see TIME_UNIT_HZ_BY_PROFILE), with frames as the abscissa. At 120 fps with frames as the
 abscissa, 0.8 hardly smooths: a gap's ends, where the segment is already half lost, set its
 slopes and the spline swings through the gap (rendered scenes, 9 front crawl and 6 butterfly
 renderings, mean RMSE at a 1/30 s unit: front crawl feet 4.4 / 3.5 -> 2.8 / 3.2°, butterfly foot 3.0 ->
@@ -65,9 +66,13 @@ def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_c
     return low
 SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
 TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
-# running: the thesis's 120 fps frames (a sprinter's foot turns 170° in a stride; smoothing it as
-# a swimmer's would cost: sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at 1/30 s)
-TIME_UNIT_HZ_BY_PROFILE = {"running": 120.0}
+# running: 1/60 s, half the thesis's 120 fps frame interval. A sprinter's foot turns 170° in a
+# stride, so smoothing it as a swimmer's would cost (sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at
+# 1/30 s); but at 1/120 s the registration's frame-to-frame noise passed through. Measured on the
+# bench's jog and sprint (make bench-register), 1/120 -> 1/60 s lowered every segment's RMSE in
+# both: sprint hip 2.71 -> 2.53°, shanks 1.66 / 2.07 -> 1.36 / 1.89°, feet 2.75 / 3.66 -> 2.55 /
+# 3.54°; jog hip 1.55 -> 1.37°, feet 2.24 / 3.77 -> 2.02 / 3.46° (1/50 s: sprint feet worse again).
+TIME_UNIT_HZ_BY_PROFILE = {"running": 60.0}
 # Before a segment's first measured frame and after its last there is nothing to interpolate
 # between: the end value is held this long, and the frames beyond are missing, not filled. A
 # front crawl arm turns some 200°/s; held through the last 46 frames of a demo recording (the

@@ -9,7 +9,7 @@ missing), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5, unless the silhouette still pins their angle: ``min_pinned``,
 default `fill.MIN_PINNED` = 0.5, the registration's ``pinned``; a large value turns that off), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
-1/this s: 20 for swimming, 120 for running, the thesis's sample rates, `fill.time_unit_hz`).
+1/this s: 20 for swimming, the thesis's sample rate; 60 for running, half the thesis's frame interval, `fill.time_unit_hz`).
 
 Outputs: ``motion.npz`` (the track the kinematics stage reads: ``segment_names``, ``sequence``, ``timestamp_ns``, ``theta_deg``
 continuous, ``filled``, ``missing``, ``joint_names``, ``joint_angles_deg``, ``root_uv``,
