@@ -108,5 +108,5 @@ TEST(LibcameraPlan, RequestsFollowTheFrameRate) {
   LibcameraPlan p;
   std::string err;
   ASSERT_TRUE(plan_libcamera(s, 640, 360, &p, &err)) << err;
-  EXPECT_EQ(p.buffer_count, 15u);  // 120 fps
+  EXPECT_EQ(p.buffer_count, 30u);  // 120 fps: a quarter of a second
 }
