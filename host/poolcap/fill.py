@@ -57,6 +57,38 @@ MIN_CONFIDENCE = 0.5
 MIN_PINNED = 0.5
 
 
+# Segments whose frames hidden behind the body keep the registration's angle instead of the
+# spline's. While a segment is hidden the tracker holds its joint angle (register.track,
+# hold_hidden_joints), and for a forearm that is the elbow, which changes slowly through the pull:
+# the far forearm, behind the hip at the end of its push, was then filled by a spline across the
+# hidden stretch and the recovery after it, 50-110° off for a sixth of a second once a stroke on
+# every demo recording. Forearms kept, three recordings (`scripts/demo_accuracy.py`): far forearm
+# RMSE 16.2 / 21.6 / 25.4 -> 10.9 / 16.9 / 17.4°, nothing else changed; the whole far arm kept:
+# its upper arm 9.2 / 9.8 -> 11.7 / 17.2°; the hand: mixed. The bench's renderings: no change.
+HELD_WHEN_HIDDEN = ("elbow",)
+
+
+def held_when_hidden(prof, joints: tuple = HELD_WHEN_HIDDEN) -> np.ndarray:
+    """(S,) bool: the profile's segments whose hidden frames count as measured."""
+    return np.array([s.joint.split("_")[0] in joints for s in prof.segments])
+
+
+def not_measured(prof, *, theta, above_water, occluded, confidence, fit=None, under_water=None, pinned=None,
+                 min_confidence: float = MIN_CONFIDENCE, min_pinned: float = MIN_PINNED,
+                 held: tuple = HELD_WHEN_HIDDEN) -> np.ndarray:
+    """(F, S) the frames a segment's angle is filled in rather than taken from the registration:
+    above water, hidden (but see HELD_WHEN_HIDDEN: their confidence then leaves the exposure out,
+    when ``fit`` and ``under_water`` are given), low confidence and not pinned, or no angle."""
+    occluded = np.asarray(occluded, bool)
+    if held and fit is not None and under_water is not None:
+        keep = held_when_hidden(prof, held)
+        occluded = occluded & ~keep
+        confidence = np.where(keep, np.clip(np.asarray(fit) * np.asarray(under_water), 0.0, 1.0), confidence)
+    flagged = np.asarray(above_water, bool) | occluded | untrusted(confidence, pinned, min_confidence=min_confidence,
+                                                                 min_pinned=min_pinned)
+    return flagged | ~np.isfinite(theta)
+
+
 def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_confidence: float = MIN_CONFIDENCE,
               min_pinned: float = MIN_PINNED) -> np.ndarray:
     """Measured angles to fill like flagged ones: low confidence, and not pinned by the outline."""

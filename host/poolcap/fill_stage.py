@@ -7,7 +7,10 @@ smoothed too, as the thesis's validated angles were; `fill.SMOOTH_MEASURED`), ``
 measured values are held before and after them, default `fill.MAX_END_HOLD_S` = 0.1 s; beyond,
 missing), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5, unless the silhouette still pins their angle: ``min_pinned``,
-default `fill.MIN_PINNED` = 0.5, the registration's ``pinned``; a large value turns that off), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
+default `fill.MIN_PINNED` = 0.5, the registration's ``pinned``; a large value turns that off),
+``held_when_hidden`` (comma-separated joint kinds whose segments keep the registration's angle
+where hidden behind the body, default `fill.HELD_WHEN_HIDDEN` = ``elbow``: the forearms; empty:
+every hidden frame is filled), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
 1/this s: 20 for swimming, the thesis's sample rate; 60 for running, half the thesis's frame interval, `fill.time_unit_hz`).
 
@@ -28,8 +31,8 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import (MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
-                       turning_segments, untrusted)
+    from .fill import (HELD_WHEN_HIDDEN, MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
+                       turning_segments, not_measured)
     from .model import load as load_model
     from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
@@ -43,11 +46,12 @@ def run(ctx) -> None:
     ts = src["timestamp_ns"]
     fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 1.0
     max_gap = int(round(float(ctx.params.get("max_gap_s", 2.0)) * fps))
-    flagged = src["above_water"] | src["occluded"] | untrusted(
-        src["confidence"], src["pinned"] if "pinned" in src else None,
-        min_confidence=float(ctx.params.get("min_confidence", MIN_CONFIDENCE)),
-        min_pinned=float(ctx.params.get("min_pinned", MIN_PINNED)))
-    flagged |= ~np.isfinite(src["theta_deg"])
+    held = tuple(str(ctx.params.get("held_when_hidden", ",".join(HELD_WHEN_HIDDEN))).replace(" ", "").split(","))
+    flagged = not_measured(prof, theta=src["theta_deg"], above_water=src["above_water"], occluded=src["occluded"],
+                           confidence=src["confidence"], fit=src.get("fit"), under_water=src.get("under_water"),
+                           pinned=src.get("pinned"), held=tuple(h for h in held if h),
+                           min_confidence=float(ctx.params.get("min_confidence", MIN_CONFIDENCE)),
+                           min_pinned=float(ctx.params.get("min_pinned", MIN_PINNED)))
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
     if "key_index" in src:

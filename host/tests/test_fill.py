@@ -159,3 +159,35 @@ def test_the_ends_are_held_only_briefly_then_missing():
     assert np.isfinite(res.theta[3:172, 0]).all()
     held = fill_angles(theta, flagged, fps=120.0)  # the default: every end frame held
     assert np.isfinite(held.theta).all() and abs(held.theta[-1, 0] - theta[159, 0]) < 1.0
+
+
+def test_a_hidden_forearm_keeps_the_registrations_angle_other_hidden_segments_are_filled():
+    from poolcap import body
+    from poolcap.fill import not_measured
+
+    prof = body.FRONT_CRAWL
+    names = list(prof.names)
+    F, S = 40, len(names)
+    theta = np.zeros((F, S))
+    above = np.zeros((F, S), bool)
+    hidden = np.zeros((F, S), bool)
+    fore, upper = names.index("forearm_l"), names.index("upper_arm_l")
+    hidden[10:30, [fore, upper]] = True  # behind the hip at the end of the push
+    exposed = np.where(hidden, 0.05, 1.0)
+    fit = np.ones((F, S))
+    uw = np.ones((F, S))
+    conf = fit * uw * np.minimum(1.0, exposed / 0.5)  # as the registration computes it
+    flagged = not_measured(prof, theta=theta, above_water=above, occluded=hidden, confidence=conf, fit=fit,
+                           under_water=uw)
+    assert not flagged[:, fore].any()  # the tracker held its elbow: kept
+    assert flagged[10:30, upper].all() and not flagged[:10, upper].any()  # filled as before
+    # the forearm's angle is still not taken where it is above water, or fits badly
+    above[35:, fore] = True
+    fit[5, fore] = 0.2
+    flagged = not_measured(prof, theta=theta, above_water=above, occluded=hidden, confidence=conf, fit=fit,
+                           under_water=uw)
+    assert flagged[35:, fore].all() and flagged[5, fore] and not flagged[10:30, fore].any()
+    # without the rule every hidden frame is filled, as the thesis does
+    flagged = not_measured(prof, theta=theta, above_water=above, occluded=hidden, confidence=conf, fit=fit,
+                           under_water=uw, held=())
+    assert flagged[10:30, fore].all()

@@ -63,11 +63,12 @@ def clicked_model(scene, k: int):
 def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
-    from ..fill import MAX_END_HOLD_S, fill_angles, measured_at_key_frame, outliers, time_unit_hz, untrusted
+    from ..fill import MAX_END_HOLD_S, fill_angles, measured_at_key_frame, not_measured, outliers, time_unit_hz
     from ..sides import identify, relabel, untangle_limbs
 
     prof = body.profile(scene.profile)
-    flagged = reg.above_water | reg.occluded | ~np.isfinite(reg.theta) | untrusted(reg.confidence, reg.pinned)
+    flagged = not_measured(prof, theta=reg.theta, above_water=reg.above_water, occluded=reg.occluded,
+                           confidence=reg.confidence, fit=reg.fit, under_water=reg.under_water, pinned=reg.pinned)
     theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
     flagged = relabel(flagged, swapped, prof)
 
