@@ -14,8 +14,8 @@ more than ``stretch_gap_s`` from the next registrable frame is registered only i
 
 Outputs: ``registration.npz`` (per frame and segment: ``theta_deg`` continuous, ``root_uv``,
 ``proximal_uv``/``distal_uv``, ``under_water``, ``fit``, ``exposed``, ``confidence``,
-``pinned`` (where the confidence is below 0.5: how firmly the silhouette still holds the angle,
-:mod:`.pinned`; NaN elsewhere), ``above_water``, ``occluded``; per frame ``objective_px``, ``cpu_s``), ``segment_angles.csv``,
+``pinned`` (limb segments under water and not hidden whose confidence is below 0.5: how firmly
+the silhouette still holds the angle, :mod:`.pinned`; NaN elsewhere), ``above_water``, ``occluded``; per frame ``objective_px``, ``cpu_s``), ``segment_angles.csv``,
 ``overlay.png`` (the fitted model on eight silhouettes, and on the key frames when their
 sequences were registered).
 """
