@@ -55,8 +55,6 @@ MIN_CONFIDENCE = 0.5
 # the water through its splash fits half its pixels and is placed within 1-3° (rise 0.6-2.3);
 # the feet at the same confidence rise under 0.3.
 MIN_PINNED = 0.5
-
-
 # Segments whose frames hidden behind the body keep the registration's angle instead of the
 # spline's. While a segment is hidden the tracker holds its joint angle (register.track,
 # hold_hidden_joints), and for a forearm that is the elbow, which changes slowly through the pull:
@@ -66,6 +64,20 @@ MIN_PINNED = 0.5
 # RMSE 16.2 / 21.6 / 25.4 -> 10.9 / 16.9 / 17.4°, nothing else changed; the whole far arm kept:
 # its upper arm 9.2 / 9.8 -> 11.7 / 17.2°; the hand: mixed. The bench's renderings: no change.
 HELD_WHEN_HIDDEN = ("elbow",)
+SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
+TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
+# running: 1/60 s, half the thesis's 120 fps frame interval. A sprinter's foot turns 170° in a
+# stride, so smoothing it as a swimmer's would cost (sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at
+# 1/30 s); but at 1/120 s the registration's frame-to-frame noise passed through. Measured on the
+# bench's jog and sprint (make bench-register), 1/120 -> 1/60 s lowered every segment's RMSE in
+# both: sprint hip 2.71 -> 2.53°, shanks 1.66 / 2.07 -> 1.36 / 1.89°, feet 2.75 / 3.66 -> 2.55 /
+# 3.54°; jog hip 1.55 -> 1.37°, feet 2.24 / 3.77 -> 2.02 / 3.46° (1/50 s: sprint feet worse again).
+TIME_UNIT_HZ_BY_PROFILE = {"running": 60.0}
+# Before a segment's first measured frame and after its last there is nothing to interpolate
+# between: the end value is held this long, and the frames beyond are missing, not filled. A
+# front crawl arm turns some 200°/s; held through the last 46 frames of a demo recording (the
+# near arm's recovery and entry as the swimmer left the view) the near forearm was 112-180° off.
+MAX_END_HOLD_S = 0.1
 
 
 def held_when_hidden(prof, joints: tuple = HELD_WHEN_HIDDEN) -> np.ndarray:
@@ -96,20 +108,6 @@ def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_c
     if pinned is not None and np.shape(pinned) == np.shape(confidence):
         low &= ~(np.nan_to_num(pinned, nan=-np.inf) >= min_pinned)
     return low
-SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
-TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
-# running: 1/60 s, half the thesis's 120 fps frame interval. A sprinter's foot turns 170° in a
-# stride, so smoothing it as a swimmer's would cost (sprint feet 2.6 / 3.3 -> 4.1 / 4.6° RMSE at
-# 1/30 s); but at 1/120 s the registration's frame-to-frame noise passed through. Measured on the
-# bench's jog and sprint (make bench-register), 1/120 -> 1/60 s lowered every segment's RMSE in
-# both: sprint hip 2.71 -> 2.53°, shanks 1.66 / 2.07 -> 1.36 / 1.89°, feet 2.75 / 3.66 -> 2.55 /
-# 3.54°; jog hip 1.55 -> 1.37°, feet 2.24 / 3.77 -> 2.02 / 3.46° (1/50 s: sprint feet worse again).
-TIME_UNIT_HZ_BY_PROFILE = {"running": 60.0}
-# Before a segment's first measured frame and after its last there is nothing to interpolate
-# between: the end value is held this long, and the frames beyond are missing, not filled. A
-# front crawl arm turns some 200°/s; held through the last 46 frames of a demo recording (the
-# near arm's recovery and entry as the swimmer left the view) the near forearm was 112-180° off.
-MAX_END_HOLD_S = 0.1
 
 
 def measured_at_key_frame(flagged: np.ndarray, theta: np.ndarray, key_index: int | None) -> np.ndarray:
