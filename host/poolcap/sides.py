@@ -57,7 +57,7 @@ UNTANGLED_LIMBS = ("thigh",)
 
 def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
                        near_deg: float = 6.0, window: int = 10, gap: int = 2, margin: float = 0.3,
-                       unseen_weight: float = 0.3, level: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                       unseen_weight: float = 0.3, level: int = 0, max_frames: int = 120) -> tuple[np.ndarray, np.ndarray]:
     """Relabel the segments at ``level`` of the legs (0: thighs; 1: shanks; 2: feet; the limbs in
     ``UNTANGLED_LIMBS``) where the registration made them bounce off each other instead of
     crossing.
@@ -76,6 +76,13 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     the shanks not), but the shanks bounce on their own too (a demo recording: at every other
     crossing of a flutter kick for two seconds, the thighs right), so each level is untangled by
     its own slopes (:func:`untangle_limbs`).
+
+    A bounce lasts until a later crossing where the registration bounces back: an exchanged
+    stretch longer than ``max_frames`` (default: a second at 120 fps) is left as registered. On a
+    demo recording one wrong decision exchanged correct thighs over 296 frames, from a touch point
+    to the start (a flutter kick crosses them every ~33 frames, and each later touch judged the
+    exchanged labels consistent); the bounces this rule mends lasted 26-28 frames on the rendered
+    scenes, two crossings (66 frames) in the test.
 
     Returns the relabelled angles and ``crossed`` (F, n_pairs) bool, where the segments at
     ``level`` were exchanged relative to ``theta``.
@@ -120,6 +127,9 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
         for i in range(key_index - 1, -1, -1):
             state ^= bool(flip[i])
             crossed[i, k] = state
+        for a, b in _true_runs(crossed[:, k]):
+            if b - a > max_frames:
+                crossed[a:b, k] = False
         rows = np.nonzero(crossed[:, k])[0]
         theta[rows, r], theta[rows, l_] = theta[rows, l_].copy(), theta[rows, r].copy()
     return theta, crossed
@@ -171,8 +181,14 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
     return theta, swapped
 
 
+def _true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of each run of True."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+
+
 def untangle_limbs(theta: np.ndarray, seen_of, prof: body.Profile, *, key_index: int = 0, near_deg: float = 6.0,
-                   follow=None, levels: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                   follow=None, levels: int = 2, max_frames: int = 120) -> tuple[np.ndarray, np.ndarray]:
     """:func:`untangle_crossings` at every level of the limbs, proximal first. ``seen_of(theta)``
     gives the frames each segment was seen in (it may change as labels move); ``follow(crossed,
     level)`` relabels the caller's other per-segment arrays after each level. Returns the angles
@@ -181,7 +197,7 @@ def untangle_limbs(theta: np.ndarray, seen_of, prof: body.Profile, *, key_index:
     crossed = np.zeros((len(theta), len(limb_pairs(prof)), depth), bool)
     for level in range(depth):
         theta, crossed[:, :, level] = untangle_crossings(theta, seen_of(theta), prof, key_index=key_index,
-                                                         near_deg=near_deg, level=level)
+                                                         near_deg=near_deg, level=level, max_frames=max_frames)
         if follow is not None:
             follow(crossed[:, :, level], level)
     return theta, crossed

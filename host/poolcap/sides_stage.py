@@ -6,7 +6,8 @@ level: thighs, then shanks (:func:`poolcap.sides.untangle_limbs`: no jump, only 
 the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
-``velocity_weight`` (1.0), ``margin_deg`` (2.0).
+``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
+:func:`poolcap.sides.untangle_crossings`), ``velocity_weight`` (1.0), ``margin_deg`` (2.0).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
 continuity says so; ``swapped`` (F, limb pairs): whole limbs exchanged; ``crossed`` (F, limb pairs,
 levels): segments at that level of the limb exchanged), ``segment_angles.csv``.
@@ -38,6 +39,8 @@ def run(ctx) -> None:
         for name in per_segment:
             out[name] = relabel(out[name], exchanged, prof, level=level)
 
+    ts = reg["timestamp_ns"]
+    fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 120.0
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
     theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
@@ -47,7 +50,8 @@ def run(ctx) -> None:
     if ctx.params.get("crossings", True):
         theta, crossed = untangle_limbs(theta, lambda th: ~(out["above_water"] | out["occluded"]) & np.isfinite(th),
                                         prof, key_index=key_frame,
-                                        near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow)
+                                        near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow,
+                                        max_frames=max(1, int(round(float(ctx.params.get("crossing_max_s", 1.0)) * fps))))
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed

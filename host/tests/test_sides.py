@@ -82,6 +82,27 @@ def test_thighs_that_bounced_off_each_other_are_crossed_back():
         assert not crossed.any()
 
 
+def test_a_long_exchange_is_left_as_registered():
+    # One decision at a touch point changes the labels all the way to the sequence's end: a wrong
+    # one exchanged correct thighs over 296 frames of a demo recording. Bounces last until a
+    # later crossing; an exchange longer than max_frames is not one, and is left alone.
+    from poolcap.sides import untangle_crossings
+
+    prof, truth = crossing_legs(n=240)
+    R, L = limb_pairs(prof)[0]
+    r, l_ = R[0], L[0]
+    rng = np.random.default_rng(5)
+    est = truth + rng.normal(0, 0.4, truth.shape)
+    cross = np.nonzero(np.diff(np.sign(truth[:, r] - truth[:, l_])))[0]
+    a, b = cross[1] + 1, cross[7] + 1  # 166 frames, five crossings
+    est[a:b, r], est[a:b, l_] = est[a:b, l_].copy(), est[a:b, r].copy()
+    seen = np.ones_like(est, bool)
+    _, crossed = untangle_crossings(est, seen, prof, key_index=0)
+    assert not crossed.any()
+    _, crossed = untangle_crossings(est, seen, prof, key_index=0, max_frames=200)
+    assert crossed[a + 3:b - 3, 0].all()  # the limit is what decided
+
+
 def test_shanks_that_bounced_are_crossed_back_with_the_thighs_right():
     from poolcap.sides import relabel, untangle_limbs
 
