@@ -27,23 +27,22 @@ TURN_DEG = 3.0
 ROD_FLOOR_PX = 30.0
 
 
-def world_points(rig: Rig, root_uv, theta) -> list[np.ndarray]:
-    """Every segment's points in the image at a pose (float; rounded where counted)."""
+def world_points(rig: Rig, root_uv, theta) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The joints and every segment's points in the image at a pose (float; rounded where counted)."""
     theta = np.asarray(theta, float)
     J = rig.joints(root_uv, theta)
     R = rot(theta)
-    return [rig.pts[rig.off[i]:rig.off[i + 1]] @ R[i].T + J[i] for i in range(rig.n)]
+    return J, [rig.pts[rig.off[i]:rig.off[i + 1]] @ R[i].T + J[i] for i in range(rig.n)]
 
 
 def pinned(rig: Rig, sil: np.ndarray, valid: np.ndarray, root_uv, theta, seg: int, turn_deg: float = TURN_DEG,
-           world: list[np.ndarray] | None = None) -> float:
+           world: tuple[np.ndarray, list[np.ndarray]] | None = None) -> float:
     """eq. 7's rise when ``seg`` and its subtree turn by +-turn_deg about its joint (the lesser), over
     the rise of a perfectly fitting rod of the segment's length. ``world``: the pose's
     :func:`world_points`, when several segments of one frame are measured."""
-    if world is None:
-        world = world_points(rig, root_uv, theta)
+    J, world = world_points(rig, root_uv, theta) if world is None else world
     sub = set(rig.subtrees[seg].tolist())
-    pivot = rig.joints(root_uv, np.asarray(theta, float))[seg]
+    pivot = J[seg]
     own = np.concatenate([world[i] for i in sub]) - pivot
     poses = [np.floor(own @ rot(d).T + pivot + 0.5).astype(int) for d in (0.0, -turn_deg, turn_deg)]
     h, w = sil.shape

@@ -181,7 +181,7 @@ def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, f
     from .pinned import pinned_where
 
     # Limbs only: the core's subtree is the whole upper body, whose arms would pin a trunk that
-    # entered the view tilted 20° wrong (a demo recording's first frames).
+    # was 58-61° wrong as the swimmer entered the view (a demo recording's first frames).
     limb = np.isin(np.arange(n), rig.limbs)
     low = (reg.confidence < MIN_CONFIDENCE) & ~reg.above_water & ~reg.occluded & limb
     reg.pinned = pinned_where(rig, sils, valid_of, root, theta, low, cpu_s=reg.cpu_s)
