@@ -46,42 +46,63 @@ def _place(J, th, members, parent, joint_off):
 
 
 @njit(cache=True, nogil=True)
-def _count(cost, mark, tag, pts, off, members, th, J):
+def _count(cost, mark, tag, pts, off, members, th, J, buf):
     total = 0.0
     for k in range(members.shape[0]):
         m = members[k]
-        total += _count_one(cost, mark, tag, -1, pts, off, m, th[m], J[m, 0], J[m, 1])
+        total += _count_one(cost, mark, tag, -1, pts, off, m, th[m], J[m, 0], J[m, 1], buf)
     return total
 
 
 @njit(cache=True, nogil=True)
-def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv):
+def _count_one(cost, mark, tag, skip, pts, off, m, th_m, ju, jv, buf):
     """:func:`_count` for one segment at angle ``th_m`` with its joint at (ju, jv), also skipping
-    pixels marked ``skip`` (a segment counted before it in the same pose, kept across poses)."""
+    pixels marked ``skip`` (a segment counted before it in the same pose, kept across poses).
+
+    Two passes: the points' pixel indices into ``buf`` (-1 outside the image), then the marks.
+    The first has no dependence between points, so the compiler vectorises it; in one loop the
+    read-and-write of ``mark`` kept it scalar (2 passes: 3.0-3.3 against 4.1-4.5 ns a point,
+    the same pixels, as the arithmetic is the same)."""
     h, w = cost.shape
-    total = 0.0
     r = np.deg2rad(th_m)
     c = np.cos(r)
     s = np.sin(r)
-    ju += 0.5
-    jv += 0.5
-    for n in range(off[m], off[m + 1]):
-        qu = pts[n, 0]
-        qv = pts[n, 1]
-        fu = ju + qu * c + qv * s
-        fv = jv - qu * s + qv * c
-        if fu < 0.0 or fv < 0.0:
+    _pixels(pts, off[m], off[m + 1], ju + 0.5, jv + 0.5, c, s, w, h, buf)
+    mf = mark.reshape(-1)
+    cf = cost.reshape(-1)
+    total = 0.0
+    for i in range(off[m + 1] - off[m]):
+        q = buf[i]
+        if q < 0:
             continue
-        u = int(fu)
-        v = int(fv)
-        if u >= w or v >= h:
-            continue
-        k = mark[v, u]
+        k = mf[q]
         if k >= tag or k == skip:
             continue
-        mark[v, u] = tag
-        total += cost[v, u]
+        mf[q] = tag
+        total += cf[q]
     return total
+
+
+@njit(cache=True, nogil=True)
+def _pixels(pts, a, b, ju, jv, c, s, w, h, out):
+    """Row-major pixel index of points a:b turned by (c, s) about the joint (ju, jv), -1 off the
+    image."""
+    for n in range(a, b):
+        fu = ju + pts[n, 0] * c + pts[n, 1] * s
+        fv = jv - pts[n, 0] * s + pts[n, 1] * c
+        # the same test as int(fu) < w for fu >= 0, on the floats: a NaN point is outside
+        inside = (fu >= 0.0) & (fv >= 0.0) & (fu < w) & (fv < h)
+        out[n - a] = np.int32(np.int64(fv) * w + np.int64(fu)) if inside else np.int32(-1)
+
+
+@njit(cache=True, nogil=True)
+def scratch(off_a, off_b):
+    """The index buffer :func:`_count_one` needs: the largest segment of either point set."""
+    n = 1
+    for off in (off_a, off_b):
+        for m in range(off.shape[0] - 1):
+            n = max(n, off[m + 1] - off[m])
+    return np.empty(n, np.int32)
 
 
 @njit(cache=True, nogil=True)
@@ -148,7 +169,7 @@ def prior(th, pred, lam, limited, parent, rel_min, rel_max, w0, w1, wrest, wk):
 
 
 @njit(cache=True, nogil=True)
-def _eval(cost, mark, tag, pts, off, parent, joint_off, members, J0, start_u, start_v, th, Jw, scale):
+def _eval(cost, mark, tag, pts, off, parent, joint_off, members, J0, start_u, start_v, th, Jw, scale, buf):
     for i in range(J0.shape[0]):
         Jw[i, 0] = J0[i, 0]
         Jw[i, 1] = J0[i, 1]
@@ -156,7 +177,7 @@ def _eval(cost, mark, tag, pts, off, parent, joint_off, members, J0, start_u, st
     Jw[seg, 0] = start_u
     Jw[seg, 1] = start_v
     _place(Jw, th, members, parent, joint_off)
-    return scale * _count(cost, mark, tag, pts, off, members, th, Jw)
+    return scale * _count(cost, mark, tag, pts, off, members, th, Jw, buf)
 
 
 @njit(cache=True, nogil=True)
@@ -201,6 +222,7 @@ def search_segment(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_h, off_h, 
     seg = members[0]
     J = _lift(cover, mark, rows, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
+    buf = scratch(off_c, off_f)
     cand = th.copy()
     best = th.copy()
     su = J[seg, 0]
@@ -218,7 +240,7 @@ def search_segment(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_h, off_h, 
             if pe >= 1e12:
                 continue
             tagbox[0] += 1
-            e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, members, J, su, sv, cand, Jw, 4.0) + pe
+            e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, members, J, su, sv, cand, Jw, 4.0, buf) + pe
             if e < be:
                 be = e
                 for j in range(n):
@@ -248,7 +270,7 @@ def search_segment(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_h, off_h, 
                 if pe >= 1e12:
                     continue
                 tagbox[0] += 1
-                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
+                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0, buf) + pe
             if e < be:
                 be = e
                 for j in range(n):
@@ -287,9 +309,9 @@ def search_segment(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_h, off_h, 
                         continue
                     tagbox[0] += 1
                     if wide:
-                        e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, members, J, su, sv, cand, Jw, 4.0) + pe
+                        e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, members, J, su, sv, cand, Jw, 4.0, buf) + pe
                     else:
-                        e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0) + pe
+                        e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, members, J, su, sv, cand, Jw, 1.0, buf) + pe
                 if e < be:
                     be = e
                     for j in range(n):
@@ -311,6 +333,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
     root = order[0]
     J = np.zeros((n, 2))
     Jw = np.zeros((n, 2))
+    buf = scratch(off_c, off_h)
     cand = th.copy()
     best = th.copy()
     du = np.array([0.0, 1.0, -1.0, 0.0, 0.0, 1.0, 1.0, -1.0, -1.0])
@@ -331,7 +354,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
                     continue
                 tagbox[0] += 1
                 e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, order, J,
-                          root_uv[0] + s * du[i], root_uv[1] + s * dv[i], th, Jw, 4.0)
+                          root_uv[0] + s * du[i], root_uv[1] + s * dv[i], th, Jw, 4.0, buf)
                 if e < be:
                     be = e
                     bi = i
@@ -376,7 +399,7 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
                 if pe >= 1e12:
                     continue
                 tagbox[0] += 1
-                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, order, J, nu, nv, cand, Jw, 1.0) + pe
+                e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, order, J, nu, nv, cand, Jw, 1.0, buf) + pe
                 if e < be:
                     be = e
                     bi = i
@@ -417,10 +440,10 @@ def search_root(cost, mark, tagbox, pts_c, off_c, pts_h, off_h, parent, joint_of
                 tagbox[0] += 1
                 if stage == 0:
                     e = _eval(cost, mark, tagbox[0], pts_c, off_c, parent, joint_off, order, J, root_uv[0],
-                              root_uv[1], cand, Jw, 4.0) + pe
+                              root_uv[1], cand, Jw, 4.0, buf) + pe
                 else:
                     e = _eval(cost, mark, tagbox[0], pts_h, off_h, parent, joint_off, order, J, root_uv[0],
-                              root_uv[1], cand, Jw, 1.0) + pe
+                              root_uv[1], cand, Jw, 1.0, buf) + pe
                 if e < be:
                     be = e
                     for j in range(n):
@@ -453,6 +476,7 @@ def search_limb_grid(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_f, off_f
     child = child_members[0]
     J = _lift(cover, mark, rows, pts_f, off_f, parent, joint_off, order, members, root_uv, th)
     Jw = np.zeros((n, 2))
+    buf = scratch(off_c, off_f)
     cand = th.copy()
     K = out_e.shape[0]
     ka = np.zeros(K)
@@ -477,7 +501,7 @@ def search_limb_grid(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_f, off_f
         _place(Jw, cand, members, parent, joint_off)
         tagbox[0] += 1
         tag_a = tagbox[0]
-        e_a = _count_one(cost, mark, tag_a, -1, pts_c, off_c, seg, cand[seg], Jw[seg, 0], Jw[seg, 1])
+        e_a = _count_one(cost, mark, tag_a, -1, pts_c, off_c, seg, cand[seg], Jw[seg, 0], Jw[seg, 1], buf)
         cu = Jw[child, 0]
         cv = Jw[child, 1]
         base_child = cand[child]
@@ -489,7 +513,7 @@ def search_limb_grid(cost, cover, mark, rows, tagbox, pts_c, off_c, pts_f, off_f
             pe = prior(cand, th, 0.0, limited, parent, rel_min, rel_max, -1, -1, 0.0, 0.0)
             pe += tie_lam * (da * da + (r - rel0) * (r - rel0))
             tagbox[0] += 1
-            e = 4.0 * (e_a + _count_one(cost, mark, tagbox[0], tag_a, pts_c, off_c, child, cand[child], cu, cv)) + pe
+            e = 4.0 * (e_a + _count_one(cost, mark, tagbox[0], tag_a, pts_c, off_c, child, cand[child], cu, cv, buf)) + pe
             if e >= out_e[K - 1]:
                 continue
             # a near neighbour of a kept candidate replaces it (if better): distinct candidates only
@@ -535,6 +559,7 @@ def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, ro
     n = th.shape[0]
     nc = core.shape[0]
     J = np.zeros((n, 2))
+    buf = scratch(off, off)
     cand = th.copy()
     uv = np.array([root_uv[0], root_uv[1]])
     cuv = np.zeros(2)
@@ -547,7 +572,7 @@ def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, ro
             if si == 0 and it == 0:  # later, the centre is the last pattern's best: its value is known
                 tagbox[0] += 1
                 e_best = _core_cost(cost, mark, tagbox[0], pts, off, parent, joint_off, order, core, uv, th, J, pred,
-                                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk)
+                                    lam, limited, rel_min, rel_max, w0, w1, wrest, wk, buf)
             bd = -1
             bs = 0.0
             for d in range(nd):
@@ -560,7 +585,7 @@ def search_core(cost, mark, tagbox, pts, off, parent, joint_off, order, core, ro
                     _core_move(d, s, sp, sd, core, cuv, cand)
                     tagbox[0] += 1
                     e = _core_cost(cost, mark, tagbox[0], pts, off, parent, joint_off, order, core, cuv, cand, J, pred,
-                                   lam, limited, rel_min, rel_max, w0, w1, wrest, wk)
+                                   lam, limited, rel_min, rel_max, w0, w1, wrest, wk, buf)
                     if e < e_best - 1e-9:
                         e_best = e
                         bd = d
@@ -590,9 +615,9 @@ def _core_move(d, s, sp, sd, core, uv, th):
 
 @njit(cache=True, nogil=True)
 def _core_cost(cost, mark, tag, pts, off, parent, joint_off, order, core, uv, th, J, pred, lam, limited, rel_min,
-               rel_max, w0, w1, wrest, wk):
+               rel_max, w0, w1, wrest, wk, buf):
     J[order[0], 0] = uv[0]
     J[order[0], 1] = uv[1]
     _place(J, th, order, parent, joint_off)
-    return _count(cost, mark, tag, pts, off, core, th, J) + prior(th, pred, lam, limited, parent, rel_min, rel_max,
+    return _count(cost, mark, tag, pts, off, core, th, J, buf) + prior(th, pred, lam, limited, parent, rel_min, rel_max,
                                                                  w0, w1, wrest, wk)
