@@ -46,6 +46,12 @@ WAIST = {"front_crawl": 3.0, "butterfly": 0.3, "running": 0.0}
 # arm's forearm is behind the trunk half the time, nothing holds its elbow there, and the wide
 # slide lost more than it won (9 renderings: far arm 2.46 -> 2.96°), so it stays at +-1°.
 COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
+# Sweeps over the body per frame, per profile. A runner's legs swing up to 20° a frame at a sprint
+# (front crawl's arms some 6°), and a third sweep settles the pelvis between them: sprint hip
+# 2.53 -> 1.91° RMSE (ICC 0.895 -> 0.922), thighs 1.20 / 1.49 -> 1.00 / 1.05°, shank_l 1.89 ->
+# 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
+# Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
+SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 
 
 @dataclass
@@ -61,7 +67,7 @@ class TrackParams:
     refit_below: float = 0.6  # re-search a segment whose under-water pixels fit worse than this
     above_water_below: float = 0.5  # under-water share of a segment's points below which it is above water
     occluded_below: float = 0.25  # exposed share below which a segment is occluded
-    sweeps: int = 2
+    sweeps: int | None = None  # passes over the body per frame; None = the profile's (SWEEPS)
     coupled_limbs: bool = True  # also slide the joints between limb segments (not only the waist)
     coupled_range_deg: float | None = None  # ... this far in a frame's first sweep (arms; None = the profile's, COUPLED)
     coupled_wide_legs: bool = False  # ... and the legs too
@@ -136,6 +142,8 @@ class Tracker:
             self.p = replace(self.p, waist_stiffness_px_per_deg2=WAIST.get(rig.prof.name, 1.0))
         if self.p.coupled_range_deg is None:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
+        if self.p.sweeps is None:
+            self.p = replace(self.p, sweeps=SWEEPS.get(rig.prof.name, 2))
         # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
         # cover is scanned clear several times a frame: half of int16's bytes)
         self.cover = np.zeros(self.shape, np.int8)
