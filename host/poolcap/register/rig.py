@@ -43,6 +43,13 @@ JOINT_LIMITS = {
 # sprint hip 2.71 -> 1.99° and front crawl hip 1.47 -> 1.30°, but the near forearm lost for a
 # stretch (3.64 -> 8.01°), the sprint's far leg worse (shank 2.07 -> 3.57°), 128 -> 83 frames/s;
 # only for the core's search: sprint hip 2.17°, 65 frames of swapped legs in front crawl.
+# Two hole-free alternatives without the fattening (quincunx makes thin segments 5-8 % larger)
+# measured on 21 December 2026 (bench renderings, one sprint, three front crawl): turning the pixels
+# by three shears (Paeth; one-to-one, each pixel within a pixel of its place) lowered eq. 7 at the
+# true pose by ~90 px but made it jagged in the angle: sprint hip 2.53 -> 6.81°, front crawl shanks
+# 0.8 -> 6.8°; every segment drawn anew at every 3° (area within 2 %, the rest turned at most 1.5°):
+# sprint hip 3.99°, front crawl forearms 2.6 / 1.5 -> 4.7 / 4.6°. The tracker's settings were
+# found with the holes in eq. 7; an exact eq. 7 would need them found again.
 QUINCUNX = False
 BAND_PX = 3.0  # fine searches count only the points this close to a segment's outline
 
