@@ -48,7 +48,7 @@ JOINT_LIMITS = {
 # by three shears (Paeth; one-to-one, each pixel within a pixel of its place) lowered eq. 7 at the
 # true pose by ~90 px but made it jagged in the angle: sprint hip 2.53 -> 6.81°, front crawl shanks
 # 0.8 -> 6.8°; every segment drawn anew at every 3° (area within 2 %, the rest turned at most 1.5°):
-# sprint hip 3.99°, front crawl forearms 2.6 / 1.5 -> 4.7 / 4.6°. The tracker's settings were
+# sprint hip 1.91 -> 3.99° (three sweeps), front crawl forearms 2.6 / 1.5 -> 4.7 / 4.6°. The tracker's settings were
 # found with the holes in eq. 7; an exact eq. 7 would need them found again.
 QUINCUNX = False
 BAND_PX = 3.0  # fine searches count only the points this close to a segment's outline
