@@ -274,26 +274,3 @@ def test_an_arm_is_not_re_placed_along_the_other_arm():
     assert not tr._on_partner_angle(th_r, trial)
     trial[ua_r] = trial[ua_l] + 12.0
     assert not Tracker(tr.rig, (H, W), TrackParams(recover_min_partner_deg_arm=0.0))._on_partner_angle(ua_r, trial)
-
-
-def test_an_arm_bent_at_the_elbow_with_its_hand_off_too_is_straightened_by_the_joint_grid():
-    # front crawl's near arm entering the water in front of the head (a rendered scene's pose):
-    # upper arm +8°, forearm -10°, hand +9° off, the sweeps' one-segment moves and the elbow's
-    # slide (its hand held) cannot undo it; the shoulder x elbow grid after them does
-    prof = body.FRONT_CRAWL
-    crawl = np.array([2, -1, -5, -178, 156, 149, -162, -170, -173, 30, -20, -28, -103, -192, -197], float)
-    m, _ = template_model(prof, crawl)
-    rig = Rig.from_model(m)
-    r, t = rig.rest_pose()
-    sil = body.render_silhouette(prof, body.forward_kinematics(prof, r, crawl, 200.0), 200.0, (H, W))
-    valid = np.ones((H, W), bool)
-    arm = [prof.index(s) for s in ("upper_arm_r", "forearm_r", "hand_r")]
-    start = t.copy()
-    start[arm] += [8.0, -10.0, 9.0]
-    errs = {}
-    for grid in (0.0, 12.0):
-        tr = Tracker(rig, (H, W), TrackParams(regrid_arms_deg=grid))
-        res = tr.fit(sil, valid, r, start)
-        errs[grid] = float(np.abs(res.theta[arm] - t[arm]).max())
-    assert errs[12.0] < 2.0, errs
-    assert errs[0.0] > 4.0, errs

@@ -52,14 +52,6 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
-# How far each arm's shoulder and elbow are searched jointly after the sweeps (Tracker._regrid_arms),
-# per profile. Front crawl, two sets of nine renderings (seeds 1-9, 10-18; mean RMSE): near forearm
-# 2.34 -> 1.98 and 2.34 -> 2.10°, near upper arm 1.85 -> 1.88 and 1.80 -> 1.79°, far hand 2.55 ->
-# 2.51 and 3.96 -> 4.37°, the rest within +-0.3°; on the bench's three (seeds 1-3) the near arm
-# gains nothing (forearm 2.62 -> 2.65°: one rendering better, one worse). At 3° steps the near
-# forearm was 2.39° over seeds 1-9. About a tenth of the tracker's time. Butterfly's arms already
-# slide +-10° at the elbow (COUPLED): its foot 1.14 -> 1.52°, so not there.
-REGRID = {"front_crawl": 12.0, "butterfly": 0.0, "running": 0.0}
 
 
 @dataclass
@@ -100,10 +92,6 @@ class TrackParams:
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
     recover_velocity_reset_deg: float = 10.0  # a segment re-placed this far starts the next frame at rest
-    regrid_arms_deg: float | None = None  # each arm's shoulder x elbow searched on a grid this far either way
-    #                                       (0: not; None: the profile's, REGRID)
-    regrid_step_deg: float = 2.0  # ... at this step
-    regrid_gain_px: float = 40.0  # ... and its best kept if eq. 7 drops by this much
     retrace: bool = True  # a re-placed limb is tracked back over the frames before it (retrace.py)
     retrace_max_frames: int = 60  # ... at most this far
     retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
@@ -156,8 +144,6 @@ class Tracker:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
         if self.p.sweeps is None:
             self.p = replace(self.p, sweeps=SWEEPS.get(rig.prof.name, 2))
-        if self.p.regrid_arms_deg is None:
-            self.p = replace(self.p, regrid_arms_deg=REGRID.get(rig.prof.name, 0.0))
         # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
         # cover is scanned clear several times a frame: half of int16's bytes)
         self.cover = np.zeros(self.shape, np.int8)
@@ -204,7 +190,6 @@ class Tracker:
         self._limbs_all = np.array([int(s) for s in rig.order if int(s) in limbset], np.int64)
         self._pre_recover = np.zeros(rig.n)
         self._arm_tops = {t for t in self._limb_tops if arm[t]}
-        self._arm_tops_ordered = [t for t in self._limb_tops if arm[t]]
         self._replaced: list[int] = []
         # how far the joint to a segment's main child slides in the first sweep: wide for the
         # arms (an elbow bent where the arm is straight, the hand in place), not for the legs,
@@ -358,11 +343,9 @@ class Tracker:
             rng = np.asarray(ranges, float)
         for sweep in range(p.sweeps):
             self._sweep(cost, root_uv, theta, pred, rng, fine_only=sweep > 0)
-        self._replaced = []
-        if p.regrid_arms_deg > 0 and not wide:
-            theta = self._regrid_arms(sil, valid, cost, root_uv, theta)
         st = self.stats(sil, valid, root_uv, theta, internal=True)
         refits = 0
+        self._replaced = []
         if not wide:
             theta, st, refits = self._recover(sil, valid, cost, root_uv, theta, st)
         # inside the rest of the body (every other segment counts here, near or far)
@@ -479,65 +462,6 @@ class Tracker:
         if kept:
             st = self.stats(sil, valid, root_uv, theta, internal=True)
         return theta, st, kept
-
-    def _regrid_arms(self, sil, valid, cost, root_uv, theta):
-        """Each arm's shoulder and elbow searched jointly near where the sweeps left them.
-
-        The sweeps turn one segment at a time (its subtree rigid) and slide each joint with the
-        next one's far end held, which cannot undo an elbow bent where the arm is straight when
-        the hand is off too: on a rendered front crawl the near arm entering the water sat at
-        upper arm +8°, forearm -10°, hand +9° for 20 frames with eq. 7 171 px above the arm at the
-        true angles. A small grid of the two (:func:`.search.search_limb_grid`, +-``regrid_arms_deg``
-        each) finds it; its best, refined as the lost-limb search refines, is kept if eq. 7 drops
-        by ``regrid_gain_px``."""
-        rig, p = self.rig, self.p
-        step = p.regrid_step_deg
-        e_best = None
-        drawn = None  # the pose the cover holds
-        for seg in self._arm_tops_ordered:
-            child = int(rig.main_child[seg])
-            if child < 0:
-                continue
-            rel = theta[child] - theta[seg]
-            k = np.nonzero(rig.limited == child)[0]
-            lo, hi = (rig.rel_min[k[0]], rig.rel_max[k[0]]) if len(k) else (-np.inf, np.inf)
-            n_lo = int(min(p.regrid_arms_deg, max(rel - lo, 0.0)) // step)
-            n_hi = int(min(p.regrid_arms_deg, max(hi - rel, 0.0)) // step)
-            out_th = np.zeros((2, rig.n))
-            out_e = np.zeros(2)
-            if drawn is None or not np.array_equal(drawn, theta):
-                J = self.joints(root_uv, theta)
-                self._clear_cover()
-                S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, theta, J, 1)
-                drawn = theta.copy()
-            self._check_tags()
-            S.search_limb_grid(cost, self.cover, self.mark, self.rows, self.tag, rig.pts_coarse, rig.off_coarse, rig.pts,
-                               rig.off, rig.parent, rig.joint_off, rig.order, rig.subtrees[seg], rig.subtrees[child],
-                               np.array([seg, child], np.int64), np.asarray(root_uv, float), theta,
-                               p.regrid_arms_deg, step, rel - n_lo * step, rel + n_hi * step, step,
-                               p.recover_tie_px_per_deg2, rig.limited, rig.rel_min, rig.rel_max, out_th, out_e)
-            if out_e[0] >= 1e299:
-                continue
-            trial = out_th[0].copy()
-            if abs(trial[seg] - theta[seg]) < 1.5 * step and abs(trial[child] - theta[child]) < 1.5 * step:
-                continue  # the sweeps' pose is (near) the grid's best
-            J = self.joints(root_uv, trial)
-            self._clear_cover()
-            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, trial, J, 1)
-            drawn = None  # the refinement moves the trial's cover
-            for m in rig.subtrees[seg]:
-                rng = step if m in (seg, child) else p.recover_refine_deg
-                self._segment(cost, root_uv, trial, trial.copy(), int(m), rng, False, lam=0.0)
-            if e_best is None:
-                e_best = self.objective(cost, root_uv, theta)
-            e = self.objective(cost, root_uv, trial)
-            if e < e_best - p.regrid_gain_px:
-                self.stats(sil, valid, root_uv, trial, internal=True)
-                if self._share_on_partner(seg, valid) <= self._max_partner[seg] and not self._on_partner_angle(seg, trial):
-                    moved = np.abs(trial - theta) > p.recover_velocity_reset_deg
-                    self._velocity_reset |= moved
-                    theta, e_best = trial, e
-        return theta
 
     def _on_partner_angle(self, seg: int, theta) -> bool:
         """An arm re-placed along the other arm (their first segments within
