@@ -132,7 +132,8 @@ def _pooled(runs: list[dict]) -> dict:
             continue
         rows.append({"segment": r["segment"], "frames": sum(x["frames"] for x in rs),
                      "rmse": float(np.mean([x["rmse"] for x in rs])), "max": max(x["max"] for x in rs),
-                     "rom": max(x["rom"] for x in rs), "icc": min(x["icc"] for x in rs)})
+                     "rom": max(x["rom"] for x in rs), "icc": min(x["icc"] for x in rs),
+                     "rmse_range": (min(x["rmse"] for x in rs), max(x["rmse"] for x in rs))})
     out["default"] = dict(runs[0]["default"], rows=rows, swaps=sum(run["default"]["swaps"] for run in runs),
                           frames=sum(run["default"]["frames"] for run in runs),
                           cpu_per_frame=float(np.mean([run["default"]["cpu_per_frame"] for run in runs])))
@@ -171,9 +172,11 @@ def print_table(name: str, res: dict, file=sys.stdout) -> None:
     q = res.get("default_same_frames", {}).get("rows")
     seeds = res.get("seeds", 1)
     print(f"\n{name}: default mode on {res['default']['frames']} frames"
-          + (f" ({seeds} renderings: mean RMSE, largest error, lowest ICC)" if seeds > 1 else "")
+          + (f" ({seeds} renderings: mean RMSE and its range over them, largest error, lowest ICC)" if seeds > 1 else "")
           + (f", PSO on {res['pso']['frames']}" if p else "") + f"; thesis: {THESIS_TABLE[name]}", file=file)
-    hdr = f"{'segment':12s} {'n':>5s} {'RMSE':>6s} {'max':>6s} {'ROM':>6s} {'ICC':>6s} {'target':>7s}"
+    spread = seeds > 1  # one rendering's RMSE can be a limb lost for a stretch: the range shows it
+    hdr = (f"{'segment':12s} {'n':>5s} {'RMSE':>6s}" + (f" {'(renderings)':>12s}" if spread else "")
+           + f" {'max':>6s} {'ROM':>6s} {'ICC':>6s} {'target':>7s}")
     if p:
         hdr += f" | {'PSO RMSE':>8s} {'PSO ICC':>7s} {'dflt RMSE':>9s}"
     hdr += " | thesis"
@@ -181,7 +184,10 @@ def print_table(name: str, res: dict, file=sys.stdout) -> None:
     for i, r in enumerate(res["default"]["rows"]):
         ok = r["frames"] == 0 or (r["rmse"] <= bound_for(r["segment"]) and
                                   (r["rom"] <= ICC_MIN_ROM or r["icc"] >= ICC_BOUND))
-        line = (f"{r['segment']:12s} {r['frames']:5d} {r['rmse']:6.2f} {r['max']:6.1f} {r['rom']:6.1f} "
+        rng = r.get("rmse_range")
+        line = (f"{r['segment']:12s} {r['frames']:5d} {r['rmse']:6.2f}"
+                + ((f" {rng[0]:5.2f}-{rng[1]:<5.2f} " if rng else f" {'':12s}") if spread else "")
+                + f" {r['max']:6.1f} {r['rom']:6.1f} "
                 f"{r['icc']:6.3f} {'<=' + format(bound_for(r['segment']), 'g'):>5s}{' ok' if ok else ' --'}")
         if p:
             line += f" | {p[i]['rmse']:8.2f} {p[i]['icc']:7.3f} {q[i]['rmse']:9.2f}"
