@@ -46,8 +46,9 @@ WAIST = {"front_crawl": 3.0, "butterfly": 0.3, "running": 0.0}
 # arm's forearm is behind the trunk half the time, nothing holds its elbow there, and the wide
 # slide lost more than it won (9 renderings: far arm 2.46 -> 2.96°), so it stays at +-1°.
 COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
-# Sweeps over the body per frame, per profile. A runner's legs swing up to 20° a frame at a sprint
-# (front crawl's arms some 6°), and a third sweep settles the pelvis between them: sprint hip
+# Sweeps over the body per frame, per profile. A sprinter's shanks and feet turn up to 12-16° a
+# frame at 120 fps (front crawl's forearms and hands 8°), and a third sweep settles the pelvis
+# between the legs: sprint hip
 # 2.53 -> 1.91° RMSE (ICC 0.895 -> 0.922), thighs 1.20 / 1.49 -> 1.00 / 1.05°, shank_l 1.89 ->
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
