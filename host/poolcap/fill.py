@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import UserError
+from .runs import true_runs
 
 
 @dataclass
@@ -186,7 +187,7 @@ def fill_angles(theta: np.ndarray, flagged: np.ndarray, *, p: float = 0.8, smoot
         # no extrapolation far beyond the measured range: keep the ends the spline can support
         lo, hi = x[good][0], x[good][-1]
         if max_gap is not None:
-            runs = _runs(target)
+            runs = true_runs(target)
             for a, b in runs:
                 if b - a > max_gap:
                     target[a:b] = False
@@ -227,7 +228,7 @@ def count_turns_across_gaps(theta: np.ndarray, flagged: np.ndarray, columns: lis
         if both.sum() < 10:
             continue
         rate = float(np.median(np.diff(out[:, s])[both]))
-        for a, b in _runs(~good):
+        for a, b in true_runs(~good):
             if a == 0 or b >= F:
                 continue
             jump = out[b, s] - out[a - 1, s]
@@ -259,16 +260,3 @@ def outliers(theta: np.ndarray, flagged: np.ndarray, *, window: int = 9, thresho
         med = median_filter(filled, size=window, mode="nearest")
         out[:, s] = ok & (np.abs(col - med) > threshold_deg)
     return out
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    runs, start = [], None
-    for i, m in enumerate(mask):
-        if m and start is None:
-            start = i
-        if not m and start is not None:
-            runs.append((start, i))
-            start = None
-    if start is not None:
-        runs.append((start, len(mask)))
-    return runs

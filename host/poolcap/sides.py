@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import body
+from .runs import true_runs
 
 
 def limb_pairs(prof: body.Profile) -> list[tuple[list[int], list[int]]]:
@@ -127,7 +128,7 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
         for i in range(key_index - 1, -1, -1):
             state ^= bool(flip[i])
             crossed[i, k] = state
-        for a, b in _true_runs(crossed[:, k]):
+        for a, b in true_runs(crossed[:, k]):
             if b - a > max_frames:
                 crossed[a:b, k] = False
         rows = np.nonzero(crossed[:, k])[0]
@@ -179,12 +180,6 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
         for i in np.nonzero(swapped[:, k])[0]:
             theta[i, R], theta[i, L] = theta[i, L].copy(), theta[i, R].copy()
     return theta, swapped
-
-
-def _true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[start, stop) of each run of True."""
-    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
 
 
 def untangle_limbs(theta: np.ndarray, seen_of, prof: body.Profile, *, key_index: int = 0, near_deg: float = 6.0,

@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import body
 from ..errors import UserError
+from ..runs import true_runs
 from . import anthropometry, cycles, joints, running, smoothing, swimming
 from .track import Track
 
@@ -95,7 +96,7 @@ def _in_view(track: Track) -> tuple[Track, tuple[int, int] | None]:
     cut = np.r_[False, np.diff(t) > MAX_GAP_S]
     if ok.all() and not cut.any() and np.allclose(np.diff(t), dt, rtol=0.25):
         return track, None
-    runs = [(a + i0, a + i1) for a, b in swimming._runs(ok)
+    runs = [(a + i0, a + i1) for a, b in true_runs(ok)
             for i0, i1 in _split(b - a, np.flatnonzero(cut[a:b]))]
     if not runs:
         raise UserError("the track has no frame with every joint position known: run gap filling ('fill') first")

@@ -27,17 +27,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import find_peaks
 
+from ..runs import true_runs
+
 
 def _cycle_slices(t, starts):
     for s0, s1 in zip(starts[:-1], starts[1:]):
         yield s0, s1, (t >= s0) & (t < s1)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) index pairs, end exclusive, of the True runs of a bool array."""
-    m = np.r_[False, mask, False].astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
 def propulsive_phases(t, hand_vx, under_water) -> list[tuple[float, float]]:
@@ -45,7 +40,7 @@ def propulsive_phases(t, hand_vx, under_water) -> list[tuple[float, float]]:
     back = (np.asarray(hand_vx) < 0) & np.asarray(under_water, bool)
     dt = np.median(np.diff(t))
     phases = []
-    for a, b in _runs(back):
+    for a, b in true_runs(back):
         if (b - a) * dt < 0.05:  # a few frames of backward jitter are not a pull
             continue
         phases.append((float(t[a]), float(t[b - 1])))
