@@ -34,7 +34,7 @@ def run(ctx) -> None:
     from .fill import (HELD_WHEN_HIDDEN, MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
                        turning_segments, not_measured)
     from .model import load as load_model
-    from .register.outputs import joint_angles, load_npz, save_npz, write_angles_csv, write_csv
+    from .register.outputs import frame_rate, joint_angles, load_npz, save_npz, write_angles_csv, write_csv
     from .register.rig import Rig
     from .register.track import Tracker
 
@@ -44,7 +44,7 @@ def run(ctx) -> None:
     names = list(src["segment_names"])
     p = float(ctx.params.get("p", 0.8))
     ts = src["timestamp_ns"]
-    fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 1.0
+    fps = frame_rate(ts, default=1.0)
     max_gap = int(round(float(ctx.params.get("max_gap_s", 2.0)) * fps))
     held = tuple(str(ctx.params.get("held_when_hidden", ",".join(HELD_WHEN_HIDDEN))).replace(" ", "").split(","))
     flagged = not_measured(prof, theta=src["theta_deg"], above_water=src["above_water"], occluded=src["occluded"],

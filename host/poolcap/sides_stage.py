@@ -23,7 +23,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .register.outputs import load_npz, save_npz, write_angles_csv
+    from .register.outputs import frame_rate, load_npz, save_npz, write_angles_csv
     from .sides import identify, relabel, untangle_limbs
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
@@ -40,7 +40,7 @@ def run(ctx) -> None:
             out[name] = relabel(out[name], exchanged, prof, level=level)
 
     ts = reg["timestamp_ns"]
-    fps = (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9) if len(ts) > 1 else 120.0
+    fps = frame_rate(ts, default=120.0)
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
     theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),

@@ -55,6 +55,14 @@ def write_angles_csv(path: Path, names, sequence, timestamp_ns, theta, flags: di
     return write_csv(path, header, cols)
 
 
+def frame_rate(timestamp_ns, default: float) -> float:
+    """Frames per second of a stage's track from its timestamps (``default`` with fewer than two)."""
+    ts = np.asarray(timestamp_ns)
+    if len(ts) < 2:
+        return default
+    return (len(ts) - 1) / max((ts[-1] - ts[0]) / 1e9, 1e-9)
+
+
 def save_npz(path: Path, **arrays) -> Path:
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez_compressed(tmp, **arrays)
