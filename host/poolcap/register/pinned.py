@@ -31,8 +31,7 @@ def world_points(rig: Rig, root_uv, theta) -> tuple[np.ndarray, list[np.ndarray]
     """The joints and every segment's points in the image at a pose (float; rounded where counted)."""
     theta = np.asarray(theta, float)
     J = rig.joints(root_uv, theta)
-    R = rot(theta)
-    return J, [rig.pts[rig.off[i]:rig.off[i + 1]] @ R[i].T + J[i] for i in range(rig.n)]
+    return J, [rig.world_points(root_uv, theta, i, joints=J) for i in range(rig.n)]
 
 
 def pinned(rig: Rig, sil: np.ndarray, valid: np.ndarray, root_uv, theta, seg: int, turn_deg: float = TURN_DEG,

@@ -289,16 +289,19 @@ class Rig:
         R = rot(theta)
         return joints + np.einsum("sij,sj->si", R, self.distal_local)
 
-    def world_points(self, root_uv, theta, seg: int) -> np.ndarray:
-        J = self.joints(root_uv, theta)
+    def world_points(self, root_uv, theta, seg: int, joints=None) -> np.ndarray:
+        """Segment ``seg``'s points in the image at a pose (float; rounded where counted).
+        ``joints``: the pose's :meth:`joints`, when several segments of one pose are placed."""
+        J = self.joints(root_uv, theta) if joints is None else joints
         q = self.pts[self.off[seg]:self.off[seg + 1]]
         return q @ rot(theta[seg]).T + J[seg]
 
     def labels(self, root_uv, theta, shape) -> np.ndarray:
         """The transformed model image g-bar (eq. 6) as labels (0 = none, i + 1 = segment i)."""
         out = np.zeros(shape, np.uint8)
+        J = self.joints(root_uv, theta)
         for i in self.order:
-            p = np.floor(self.world_points(root_uv, theta, i) + 0.5).astype(int)
+            p = np.floor(self.world_points(root_uv, theta, i, joints=J) + 0.5).astype(int)
             ok = (p[:, 0] >= 0) & (p[:, 1] >= 0) & (p[:, 0] < shape[1]) & (p[:, 1] < shape[0])
             out[p[ok, 1], p[ok, 0]] = i + 1
         return out
