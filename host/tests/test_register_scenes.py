@@ -26,13 +26,13 @@ from poolcap.register.scenes import segmented_scene
 # accuracy with a margin (target after #).
 BOUNDS = {
     "front_crawl": {"hip": 2.0, "trunk": 2.0, "head": 6.0, "thigh_r": 2.0, "shank_r": 2.0, "shank_l": 2.0,
-                    "foot_r": 5.5, "foot_l": 4.5,  # target 4 / 4
-                    # target 2 / 2 / 6: the arms are still lost for a few frames now and then as
-                    # they leave the water, and the far arm behind the trunk bends at the elbow
-                    # where nothing shows it. forearm_r: 3.64 until the fill kept the angles the
-                    # silhouette pins (register/pinned.py), 2.62 since
-                    "upper_arm_r": 3.0, "forearm_r": 3.2, "hand_r": 7.0,
-                    "upper_arm_l": 3.2, "forearm_l": 3.3, "hand_l": 6.0},
+                    "foot_r": 4.0, "foot_l": 4.0,
+                    # target 2: the near forearm over the trunk at the end of its push, where the
+                    # silhouette shows only a stub of it. 3.64 until the fill kept the angles the
+                    # silhouette pins (register/pinned.py), 2.62 until the near arm was also tracked
+                    # the other way in time (register/twoway.py), 2.24 since
+                    "upper_arm_r": 2.0, "forearm_r": 2.6, "hand_r": 6.0,
+                    "upper_arm_l": 2.0, "forearm_l": 2.0, "hand_l": 6.0},
     "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
                   "upper_arm": 2.5, "forearm": 3.3, "hand": 6.0},  # target 2 / 2
     "running": {"hip": 2.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,

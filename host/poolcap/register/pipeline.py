@@ -71,17 +71,31 @@ def _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu) -> 
     """Each re-placed limb tracked back toward the key frame over the frames it was lost in
     (:mod:`.retrace`); the changed frames' statistics and eq. 7 recomputed."""
     from .retrace import retrace_limb
-    from .track import cost_map
 
     for b, seg in replaced:
         t0 = time.process_time()
         direction = -1 if b > k else 1
         for i in retrace_limb(eng, sils, valid_of, root, theta, b, seg, direction, stop=k):
-            sil = np.ascontiguousarray(sils[i], dtype=np.bool_)
-            valid = np.ascontiguousarray(valid_of(i), dtype=np.bool_)
-            stats[i] = eng.stats(sil, valid, root[i], theta[i])
-            obj[i] = eng.objective(cost_map(sil, valid), root[i], theta[i]) + float(sil[valid].sum())
+            stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])
         cpu[b] += time.process_time() - t0  # counted where it was caused: the speed stays honest
+
+
+def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
+    """The near arm (``TrackParams.two_way``) tracked the other way in time as well, and the two
+    tracks averaged where they agree (:mod:`.twoway`); the changed frames' statistics and eq. 7
+    recomputed, the CPU spread over the tracked frames."""
+    from .twoway import average_where_agreeing, limbs_other_way
+
+    F = len(theta)
+    t0 = time.process_time()
+    other = limbs_other_way(eng, sils, valid_of, root, theta, k, eng.two_way_tops())
+    mixed = average_where_agreeing(theta, other, eng.p.two_way_agree_deg)
+    for i in np.flatnonzero(np.any(mixed != theta, axis=1)):
+        theta[i] = mixed[i]
+        stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])
+    spent = time.process_time() - t0
+    others = np.arange(F) != k  # the key frame's pose is the model's own: every other frame was tracked back
+    cpu[others] += spent / max(int(others.sum()), 1)
 
 
 @contextmanager
@@ -104,7 +118,8 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
     """Register every frame of ``sils`` (F, H, W) with ``valids`` (F, H, W) (or one (H, W) mask).
 
     Tracking starts at ``key_index`` (the model's key frame, where the model's own pose is the
-    answer) and runs forward to the end, then backward to the start. ``frames`` restricts the
+    answer) and runs forward to the end, then backward to the start; re-placed limbs are tracked
+    back (:mod:`.retrace`), and the near arm also from both ends inward (:mod:`.twoway`). ``frames`` restricts the
     work to a subset (the rest are NaN), e.g. for the slow mode.
     """
     with _opencv_on_one_thread():
@@ -157,6 +172,8 @@ def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, f
         run(i)
     if isinstance(eng, Tracker) and eng.p.retrace and frames is None:
         _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu)
+    if isinstance(eng, Tracker) and eng.two_way_tops() and frames is None:
+        _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu)
     if frames is not None:
         drop = np.array([i not in todo for i in range(F)])
         theta[drop] = np.nan

@@ -192,6 +192,7 @@ class Rig:
     waist: tuple[int, int]  # (root, its main child): the joint the silhouette hardly sees
     waist_rest: float  # their angle difference in the key frame
     front_hiders: np.ndarray | None = None  # (S,) the hiders nearer the camera (see depth_order)
+    near_side: str | None = NEAR_SIDE  # the athlete's side facing the camera ("r", "l"; None: unknown)
 
     @classmethod
     def from_model(cls, model: Model, near_side: str | None = NEAR_SIDE) -> "Rig":
@@ -260,7 +261,13 @@ class Rig:
                    root_proximal_children=[k for k in children[root] if prof.segments[k].attach == "proximal"],
                    waist=(root, int(main_child[root])),
                    waist_rest=float(rest[root] - rest[main_child[root]]) if main_child[root] >= 0 else 0.0,
-                   front_hiders=_front_hiders(prof, parent, children, near_side))
+                   front_hiders=_front_hiders(prof, parent, children, near_side), near_side=near_side)
+
+    def in_front(self, seg: int) -> bool:
+        """Whether segment ``seg`` lies in front of the body seen from the camera: a near-side
+        segment, or an unpaired one (butterfly's arm stands for both, the near one in view)."""
+        side = self.prof.segments[seg].side
+        return side is None or side == self.near_side
 
     @property
     def n(self) -> int:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UserError
 from . import kernels as K
 from . import search as S
 from .rig import Rig
@@ -97,6 +98,9 @@ class TrackParams:
     retrace_max_frames: int = 60  # ... at most this far
     retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
     retrace_misses: int = 3  # ... until this many frames in a row gain nothing
+    two_way: str = "near_arm"  # these limbs tracked the other way in time too, averaged where they
+    # agree (twoway.py): "near_arm" (the arm in front of the body), "arms", "limbs" or "off"
+    two_way_agree_deg: float = 15.0  # ... within this
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrackParams":
@@ -128,7 +132,9 @@ class PoseResult:
 def cost_map(sil: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """1 - 2 f inside the valid region, 0 outside (see :mod:`.kernels`)."""
     c = np.empty(sil.shape, np.int8)
-    K.cost_map(np.ascontiguousarray(sil, np.bool_), np.ascontiguousarray(valid, np.bool_), c)
+    h, w = c.shape
+    K.cost_map(np.ascontiguousarray(sil, np.bool_).view(np.uint8), np.ascontiguousarray(valid, np.bool_).view(np.uint8),
+               c.view(np.uint8), 0, h, 0, w)
     return c
 
 
@@ -163,6 +169,8 @@ class Tracker:
                           for m in range(rig.n))
         self.tag = np.zeros(1, np.int64)
         self.stamp = np.zeros(self.shape, np.int32)  # for kernels.* (stats, objective)
+        self._bits = np.zeros(self.shape, np.int32)  # which segments cover each pixel (stats)
+        self._bits_rows = (0, 0)
         self.stamp_tag = 0
         self.history: list[tuple[np.ndarray, np.ndarray]] = []
         self._all = rig.order.astype(np.int64)
@@ -199,6 +207,16 @@ class Tracker:
         wide = self.p.coupled_range_deg if self.p.coupled_wide_legs else 1.0
         self._coupled_half = np.array([0.0 if not self.p.coupled_limbs else
                                        (self.p.coupled_range_deg if arm[i] else wide) for i in range(rig.n)])
+
+    def two_way_tops(self) -> list[int]:
+        """The first segments of the limbs :mod:`.twoway` tracks the other way in time
+        (``TrackParams.two_way``)."""
+        which = self.p.two_way
+        pick = {"near_arm": lambda t: t in self._arm_tops and self.rig.in_front(t),
+                "arms": lambda t: t in self._arm_tops, "limbs": lambda t: True, "off": lambda t: False}
+        if which not in pick:
+            raise UserError(f"register: two_way = {which!r} is not a choice: use one of {', '.join(map(repr, pick))}")
+        return [t for t in self._limb_tops if pick[which](t)]
 
     # ---- state ----------------------------------------------------------------------------------
     def reset(self, root_uv, theta) -> None:
@@ -306,8 +324,11 @@ class Tracker:
         counts every other segment's cover instead (a limb merged into the body may be lost)."""
         rig = self.rig
         J = self.joints(root_uv, theta)
-        bits = np.zeros(self.shape, np.int32)
-        K.render_bits(bits, rig.pts, rig.off, theta, J)
+        # one buffer, cleared where the last call drew (a fresh full-frame int32 array, two or
+        # three a frame, was 3-4 % of the tracker's time); _last_bits is valid until the next call
+        bits = self._bits
+        bits[self._bits_rows[0]:self._bits_rows[1]] = 0
+        self._bits_rows = K.render_bits(bits, rig.pts, rig.off, theta, J)
         out = np.zeros((rig.n, 5), np.int64)
         front = rig.hiders if rig.front_hiders is None else rig.front_hiders
         K.segment_stats(sil, valid, bits, rig.hiders, front, rig.pts, rig.off, theta, J, out)
@@ -315,6 +336,13 @@ class Tracker:
         self._last_front = out[:, [0, 1, 2, 4]]
         self._last_theta = np.array(theta, float)
         return out[:, :4] if internal else self._last_front
+
+    def measure(self, sil, valid, root_uv, theta) -> tuple[np.ndarray, float]:
+        """A pose's statistics (:meth:`stats`) and eq. 7 (pixels, |f| included), for a pose set
+        after tracking (retrace, two-way); the cost map only over the box the body can reach."""
+        sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
+        e = self.objective(cost, root_uv, theta) + float(np.count_nonzero(np.logical_and(sil, valid)))
+        return self.stats(sil, valid, root_uv, theta), e
 
     def objective(self, cost, root_uv, theta) -> float:
         """Eq. 7 minus the constant |f| (pixels), over the whole model."""
@@ -366,16 +394,10 @@ class Tracker:
         self._set_box(root_uv)
         (v0, v1), (u0, u1) = ((b.start or 0, b.stop) for b in self._box)
         # the cost only where this frame's poses can reach, in a buffer kept across frames (a
-        # fresh full-frame map was a tenth of a frame's time, mostly first-touch page faults):
-        # valid - 2 (sil & valid) is 1 - 2 f in the valid region and 0 outside, in three
-        # vectorised passes over int8 views (a numba loop over the bools did not vectorise: 3x slower)
+        # fresh full-frame map was a tenth of a frame's time, mostly first-touch page faults)
         if old != (v0, v1, u0, u1):
             self._cost[old[0]:old[1], old[2]:old[3]] = 0
-        va = valid[v0:v1, u0:u1].view(np.int8)
-        dst = self._cost[v0:v1, u0:u1]
-        np.bitwise_and(sil[v0:v1, u0:u1].view(np.int8), va, out=dst)
-        np.left_shift(dst, 1, out=dst)
-        np.subtract(va, dst, out=dst)
+        K.cost_map(sil.view(np.uint8), valid.view(np.uint8), self._cost.view(np.uint8), v0, v1, u0, u1)
         self._cost_box = (v0, v1, u0, u1)
         return sil, valid, self._cost, np.array(root_uv, float)
 
@@ -389,21 +411,43 @@ class Tracker:
         """Re-fit one limb (``top`` and the segments below it) from ``pred`` with the rest of the
         body held at ``theta``; returns the new angles and eq. 7 of both poses (minus |f|), new
         first. The same 1-D chain searches as a frame's sweeps, for :mod:`.retrace`."""
+        new = self.fit_limbs(sil, valid, root_uv, theta, pred, (top,), omega=omega)
+        cost, root_uv = self._cost, np.array(root_uv, float)
+        return new, self.objective(cost, root_uv, new), self.objective(cost, root_uv, np.array(theta, float))
+
+    def fit_limbs(self, sil: np.ndarray, valid: np.ndarray, root_uv, theta, pred, tops, *, omega=None) -> np.ndarray:
+        """Re-fit limbs ``tops`` (each with the segments below it) from ``pred``, each with the rest
+        of the body, the other limbs too, held at ``theta``; returns the new angles (one frame's
+        cost map and cover for them all, for :mod:`.twoway`). Held, not at their new angles:
+        searched against the other limbs' new angles, front crawl's far foot and near thigh came
+        out worse (18 renderings: 2.79 -> 3.06°, 1.25 -> 1.52°)."""
         rig, p = self.rig, self.p
         sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
         held = np.array(theta, float)
-        members = set(int(m) for m in rig.subtrees[top])
-        chain = [int(m) for m in rig.order if int(m) in members]
-        new = held.copy()
-        new[chain] = np.asarray(pred, float)[chain]
-        guide = new.copy()
-        rng = self._ranges(new, omega)
-        for sweep in range(p.sweeps):
-            self._clear_cover()
-            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, new, self.joints(root_uv, new), 1)
-            for seg in chain:
-                self._segment(cost, root_uv, new, guide, seg, float(rng[seg]), sweep > 0)
-        return new, self.objective(cost, root_uv, new), self.objective(cost, root_uv, held)
+        pred = np.asarray(pred, float)
+        out = held.copy()
+        rng = self._ranges(held, omega)
+        J_held = self.joints(root_uv, held)
+        self._clear_cover()
+        S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, self._all, held, J_held, 1)
+        for top in tops:
+            sub = rig.subtrees[top]
+            members = set(int(x) for x in sub)
+            chain = [int(m) for m in rig.order if int(m) in members]
+            new = held.copy()
+            new[chain] = pred[chain]
+            guide = new.copy()
+            # the cover holds the body at ``held``: this limb moves to its prediction, is searched
+            # (each segment lifts itself out of the cover and back), then goes back to ``held``
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, sub, held, J_held, -1)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, sub, new, self.joints(root_uv, new), 1)
+            for sweep in range(p.sweeps):
+                for seg in chain:
+                    self._segment(cost, root_uv, new, guide, seg, float(rng[seg]), sweep > 0)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, sub, new, self.joints(root_uv, new), -1)
+            S.render(self.cover, self.mark, self.rows, rig.pts, rig.off, sub, held, J_held, 1)
+            out[chain] = new[chain]
+        return out
 
     def _recover(self, sil, valid, cost, root_uv, theta, st):
         """Re-search lost segments.

@@ -1,0 +1,75 @@
+"""The near arm tracked the other way in time too, and the two tracks averaged where they agree.
+
+The tracker is causal: each frame starts from the last one's pose. Where the silhouette says
+little about a limb, the prediction decides and the limb lags behind its true motion. The near
+arm at the end of its push lies over the trunk: only a stub of forearm shows between the trunk's
+outline and the surface, and the tracked upper arm stalls there for ten frames, 8-9° behind
+(the forearm 11-15° the other way), while eq. 7 cannot tell the two poses apart (within ±40 px
+of each other on a rendered front crawl). Tracked the other way in time the arm comes into such
+a stretch from its other side and errs the other way, as a causal filter run backward lags
+backward; the mean of the two tracks cancels most of the lag (zero phase, as ``filtfilt`` does).
+
+So after the main pass the arm alone is tracked from the sequence's ends toward the key frame
+(:meth:`.track.Tracker.fit_limbs`: the same chain searches as a frame's sweeps, the rest of the
+body held at the main track), and where a segment's two angles agree within ``agree_deg`` the
+registration takes their mean. Where they disagree more, one track lost the arm — mostly the
+other-way one, which has no lost-limb search — and the main track is kept.
+
+Measured (throw-away loops over ``register_sequence`` and the bench's finishing, the same code):
+front crawl, 18 renderings, mean RMSE, main track -> averaged: near upper arm 1.82 -> 1.68°, near
+forearm 2.34 -> 1.97°, near hand 4.82 -> 4.67°; three demo recordings (``scripts/demo_accuracy.py``):
+near upper arm 17.0 / 15.8 / 13.4 -> 16.7 / 15.8 / 13.4°, near forearm 18.9 / 22.4 / 23.6 ->
+18.2 / 22.4 / 23.4° RMSE (p90 20.5 -> 17.6° and 29.5 -> 25.4° in two of them); nothing else
+changes. It costs a tenth of the tracker's CPU (x1.10, the pass timed within the same runs).
+Which limbs (``TrackParams.two_way``): the far arm too measured worse (18 renderings: forearm 1.60
+-> 1.71°, hand 3.26 -> 3.36°; inside the body's outline it is hidden behind the trunk, where the
+tracker holds its elbow and the fill keeps the registration's forearm angle); the legs too
+helped on the renderings (nine: feet 2.39 / 2.91 -> 2.19 / 2.76°) but not on the demo recordings
+(near thigh 4.3 / 3.5 / 3.4 -> 4.6 / 3.3 / 3.9°, far foot 4.9 -> 5.5° in one) and doubled the cost.
+Tried and left out (near forearm over 18 renderings, against 1.97°): the smoother of the two
+tracks per stretch instead of their mean 2.15°; one sweep a frame for the other-way track 2.08°,
+and without its elbow slide 2.67° (the slide is what finds the arm there); agreement within 10°
+or 20°: 2.10° either; no search where the other-way prediction is within 1-4° of the main track
+(to save time; nine renderings, against 1.97° there): 2.07-2.29°.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+AGREE_DEG = 15.0
+
+
+def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, key: int, tops) -> np.ndarray:
+    """The limbs ``tops`` (and what hangs from them) tracked from the sequence's ends toward frame
+    ``key``, starting from the main track's pose at each end, the rest of the body held at
+    ``theta`` (F, S); returns the angles (F, S), the other segments' copied from ``theta``. A frame
+    without a pose ends the stretch."""
+    F = len(theta)
+    out = np.array(theta, float)
+    members = np.zeros(theta.shape[1], bool)
+    for t in tops:
+        members[list(eng.rig.subtrees[t])] = True
+    damping = eng.p.velocity_damping
+    for start, step in ((F - 1, -1), (0, 1)):
+        if start == key or not np.all(np.isfinite(theta[start])):
+            continue
+        t1 = out[start].copy()
+        t0 = t1.copy()
+        for i in range(start + step, key, step):
+            if not (np.all(np.isfinite(theta[i])) and np.all(np.isfinite(root[i]))):
+                break
+            pred = theta[i].copy()
+            pred[members] = t1[members] + damping * (t1[members] - t0[members])
+            new = eng.fit_limbs(sils[i], valid_of(i), root[i], theta[i], pred, tops, omega=t1 - t0)
+            out[i, members] = new[members]
+            t0, t1 = t1, out[i].copy()
+    return out
+
+
+def average_where_agreeing(theta: np.ndarray, other: np.ndarray, agree_deg: float = AGREE_DEG) -> np.ndarray:
+    """Per frame and segment the mean of the two tracks where they agree within ``agree_deg``,
+    else ``theta``'s angle."""
+    d = other - theta
+    agree = np.isfinite(d) & (np.abs(d) < agree_deg)
+    return np.where(agree, theta + 0.5 * np.where(agree, d, 0.0), theta)
