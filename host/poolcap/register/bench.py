@@ -2,7 +2,8 @@
 
 Scenes (``poolcap synth``, segmented as the device would, :mod:`.scenes`): front crawl and
 butterfly with bubbles, motion blur and the surface hiding what is above it, each rendered with
-three seeds (``--seeds``; the table pools them: mean RMSE, lowest ICC); running from the Dorn
+nine seeds (``--seeds``; the table pools them: mean RMSE with its range, lowest ICC; with three
+the near forearm's mean moved by ±0.3° from one set of renderings to the next); running from the Dorn
 2012 jog and sprint motions (OpenSim .mot). The model comes from joint positions clicked on
 the key frame (here: the truth's joints, as a careful operator would click them, with the
 profile's template shapes). Both modes run on the same frames: the default tracker on every
@@ -207,7 +208,7 @@ def main(argv=None) -> int:
     ap.add_argument("--pso-frames", type=int, default=12, help="frames for the faithful mode per scene")
     ap.add_argument("--dorn", type=Path, default=Path(__file__).resolve().parents[3].parent / "shared" / "data" / "running-dorn2012")
     ap.add_argument("--only", help="comma-separated scenes: front_crawl,butterfly,jog,sprint")
-    ap.add_argument("--seeds", default="1,2,3",
+    ap.add_argument("--seeds", default="1,2,3,4,5,6,7,8,9",
                     help="swimming scenes rendered with these seeds (bubbles, waves, noise); the table gives the "
                          "mean RMSE and the lowest ICC over them: one rendering alone can lose a limb for a stretch")
     ap.add_argument("--params", type=json.loads, default=None,
