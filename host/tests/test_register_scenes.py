@@ -27,11 +27,10 @@ from poolcap.register.scenes import segmented_scene
 BOUNDS = {
     "front_crawl": {"hip": 2.0, "trunk": 2.0, "head": 6.0, "thigh_r": 2.0, "shank_r": 2.0, "shank_l": 2.0,
                     "foot_r": 4.0, "foot_l": 4.0,
-                    # target 2: the near forearm over the trunk at the end of its push, where the
-                    # silhouette shows only a stub of it. 3.64 until the fill kept the angles the
+                    # forearm_r: 3.64 until the fill kept the angles the
                     # silhouette pins (register/pinned.py), 2.62 until the near arm was also tracked
-                    # the other way in time (register/twoway.py), 2.24 since
-                    "upper_arm_r": 2.0, "forearm_r": 2.6, "hand_r": 6.0,
+                    # the other way in time (register/twoway.py), 1.95 since
+                    "upper_arm_r": 2.0, "forearm_r": 2.0, "hand_r": 6.0,
                     "upper_arm_l": 2.0, "forearm_l": 2.0, "hand_l": 6.0},
     "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
                   "upper_arm": 2.5, "forearm": 3.3, "hand": 6.0},  # target 2 / 2

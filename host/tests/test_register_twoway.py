@@ -79,3 +79,44 @@ def test_the_pipeline_changes_only_the_near_arm():
     assert np.abs(two.theta[:, arm] - truth[:, arm]).max() < 3.0
     # statistics follow the averaged pose: every frame is fully under water and on the silhouette here
     assert np.allclose(two.under_water, 1.0) and two.fit[:, arm].min() > 0.9
+
+
+def _combined(theta, other, valid, sils, rig):
+    from poolcap.register.twoway import combine
+
+    tr = Tracker(rig, (H, W))
+    root = np.repeat(np.asarray(rig.rest_pose()[0], float)[None], len(theta), 0)
+    return combine(tr, sils, lambda i: valid, root, theta, other, tr.two_way_tops())
+
+
+def test_where_the_tracks_disagree_the_limb_comes_whole_from_the_one_eq7_prefers():
+    m, rig, r, truth, sils, arm = _arm_turning(n=8)
+    valid = np.ones((H, W), bool)
+    lost = truth.copy()
+    lost[2:6, arm] += np.array([40.0, 25.0, 30.0])  # an arm lost for four frames
+    out = _combined(lost, truth, valid, sils, rig)  # the main track lost it: the other way's arm
+    assert np.array_equal(out[2:6, arm], truth[2:6, arm])
+    out = _combined(truth, lost, valid, sils, rig)  # the other way lost it: the main track's
+    assert np.array_equal(out, truth)
+
+
+def test_an_arm_above_the_surface_is_not_chosen_by_eq7():
+    # eq. 7 counts nothing above the surface: an arm there is no evidence against one that is
+    # under water, however little of either the silhouette shows
+    m, rig, r, truth, sils, arm = _arm_turning(n=6)
+    up = truth.copy()
+    up[:, arm] = truth[:, arm] + 90.0  # the arm raised above the head
+    sils_up = np.array([body.render_silhouette(body.BUTTERFLY, body.forward_kinematics(body.BUTTERFLY, r, up[i], 200.0),
+                                               200.0, (H, W)) for i in range(len(up))])
+    J = Tracker(rig, (H, W)).joints(r, up[0])
+    valid = np.ones((H, W), bool)
+    valid[:int(J[arm[0], 1]) - 10] = False  # the surface just above the shoulder: the raised arm mostly above it
+    wrong = truth.copy()
+    wrong[:, arm] += 40.0  # under water, where the silhouette has no arm
+    out = _combined(wrong, up, valid, sils_up, rig)
+    tr = Tracker(rig, (H, W))
+    from poolcap.register.track import cost_map
+
+    e_wrong, e_up = (tr.objective(cost_map(sils_up[3], valid), r, t) for t in (wrong[3], up[3]))
+    assert e_up < e_wrong - 15.0  # eq. 7 would take the raised arm
+    assert np.array_equal(out, wrong)  # but it is above water: the main track stays

@@ -84,12 +84,13 @@ def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
     """The near arm (``TrackParams.two_way``) tracked the other way in time as well, and the two
     tracks averaged where they agree (:mod:`.twoway`); the changed frames' statistics and eq. 7
     recomputed, the CPU spread over the tracked frames."""
-    from .twoway import average_where_agreeing, limbs_other_way
+    from .twoway import combine, limbs_other_way
 
     F = len(theta)
     t0 = time.process_time()
-    other = limbs_other_way(eng, sils, valid_of, root, theta, k, eng.two_way_tops())
-    mixed = average_where_agreeing(theta, other, eng.p.two_way_agree_deg)
+    tops = eng.two_way_tops()
+    other = limbs_other_way(eng, sils, valid_of, root, theta, k, tops)
+    mixed = combine(eng, sils, valid_of, root, theta, other, tops, eng.p.two_way_agree_deg, eng.p.two_way_gain_px)
     for i in np.flatnonzero(np.any(mixed != theta, axis=1)):
         theta[i] = mixed[i]
         stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])

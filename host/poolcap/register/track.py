@@ -33,6 +33,7 @@ from ..errors import UserError
 from . import kernels as K
 from . import search as S
 from .rig import Rig
+from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 
 
 # How stiff the waist is by default, per profile (pixels of eq. 7 per deg^2 of hip-trunk angle
@@ -100,7 +101,8 @@ class TrackParams:
     retrace_misses: int = 3  # ... until this many frames in a row gain nothing
     two_way: str = "near_arm"  # these limbs tracked the other way in time too, averaged where they
     # agree (twoway.py): "near_arm" (the arm in front of the body), "arms", "limbs" or "off"
-    two_way_agree_deg: float = 15.0  # ... within this
+    two_way_agree_deg: float = TWO_WAY_AGREE_DEG  # ... within this; further apart, the one eq. 7 prefers
+    two_way_gain_px: float = TWO_WAY_GAIN_PX  # ... by this much (else the main track)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrackParams":
@@ -343,6 +345,11 @@ class Tracker:
         sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
         e = self.objective(cost, root_uv, theta) + float(np.count_nonzero(np.logical_and(sil, valid)))
         return self.stats(sil, valid, root_uv, theta), e
+
+    def objectives(self, sil, valid, root_uv, *thetas) -> list[float]:
+        """Eq. 7 (minus |f|) of several poses sharing a frame and a root position."""
+        sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
+        return [self.objective(cost, root_uv, t) for t in thetas]
 
     def objective(self, cost, root_uv, theta) -> float:
         """Eq. 7 minus the constant |f| (pixels), over the whole model."""

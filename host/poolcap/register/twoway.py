@@ -12,25 +12,34 @@ backward; the mean of the two tracks cancels most of the lag (zero phase, as ``f
 So after the main pass the arm alone is tracked from the sequence's ends toward the key frame
 (:meth:`.track.Tracker.fit_limbs`: the same chain searches as a frame's sweeps, the rest of the
 body held at the main track), and where a segment's two angles agree within ``agree_deg`` the
-registration takes their mean. Where they disagree more, one track lost the arm — mostly the
-other-way one, which has no lost-limb search — and the main track is kept.
+registration takes their mean. Where they disagree more, one track lost the arm: it is taken
+whole from the other-way track where eq. 7 prefers that by ``gain_px`` (the lost-limb search's
+own margin), both poses have it mostly under water and it does not lie on the other arm; else
+the main track stays (it has the lost-limb search, the other-way track has not).
 
 Measured (throw-away loops over ``register_sequence`` and the bench's finishing, the same code):
-front crawl, 18 renderings, mean RMSE, main track -> averaged: near upper arm 1.82 -> 1.68°, near
-forearm 2.34 -> 1.97°, near hand 4.82 -> 4.67°; three demo recordings (``scripts/demo_accuracy.py``):
-near upper arm 17.0 / 15.8 / 13.4 -> 16.7 / 15.8 / 13.4°, near forearm 18.9 / 22.4 / 23.6 ->
-18.2 / 22.4 / 23.4° RMSE (p90 20.5 -> 17.6° and 29.5 -> 25.4° in two of them); nothing else
-changes. It costs a tenth of the tracker's CPU (x1.10, the pass timed within the same runs).
+front crawl, 18 renderings, mean RMSE, main track -> mean where agreeing -> and eq. 7 where not:
+near upper arm 1.82 -> 1.68 -> 1.63°, near forearm 2.34 -> 1.97 -> 1.84°, near hand 4.82 -> 4.67
+-> 4.62°. Three demo recordings (``scripts/demo_accuracy.py``), RMSE: near upper arm 17.0 / 15.8 /
+13.4 -> 16.7 / 15.8 / 13.4 -> 16.6 / 15.8 / 13.4°, near forearm 18.9 / 22.4 / 23.6 -> 18.2 / 22.4 /
+23.4 -> 18.1 / 22.4 / 23.2°, near hand 36.0 / 30.6 / 16.3 -> 36.0 / 30.6 / 16.5 -> 36.0 / 30.6 /
+8.7°; nothing else changes. Eq. 7 deciding without the under-water test, or at 3 px: the
+renderings a little better still (near forearm 1.82°), but on the demo recordings the near upper
+arm 13.4 -> 17.7-18.0° in one and 15.8 -> 18.7° in another (an arm above the surface costs what
+one lying over the trunk does). It costs a tenth of the tracker's CPU (x1.10-1.13, timed within
+the same runs).
 Which limbs (``TrackParams.two_way``): the far arm too measured worse (18 renderings: forearm 1.60
 -> 1.71°, hand 3.26 -> 3.36°; inside the body's outline it is hidden behind the trunk, where the
 tracker holds its elbow and the fill keeps the registration's forearm angle); the legs too
 helped on the renderings (nine: feet 2.39 / 2.91 -> 2.19 / 2.76°) but not on the demo recordings
 (near thigh 4.3 / 3.5 / 3.4 -> 4.6 / 3.3 / 3.9°, far foot 4.9 -> 5.5° in one) and doubled the cost.
-Tried and left out (near forearm over 18 renderings, against 1.97°): the smoother of the two
-tracks per stretch instead of their mean 2.15°; one sweep a frame for the other-way track 2.08°,
-and without its elbow slide 2.67° (the slide is what finds the arm there); agreement within 10°
-or 20°: 2.10° either; no search where the other-way prediction is within 1-4° of the main track
-(to save time; nine renderings, against 1.97° there): 2.07-2.29°.
+Tried and left out (near forearm over 18 renderings, against 1.97° for the mean): the smoother
+of the two tracks per stretch instead of their mean 2.15°; one sweep a frame for the other-way
+track 2.08°, and without its elbow slide 2.67° (the slide is what finds the arm there);
+agreement within 10° or 20°: 2.10° either; weights moving from the main track at the key frame
+to the other-way one at the ends 1.90° (within the spread); no search where the other-way
+prediction is within 1-4° of the main track (to save time; nine renderings, against 1.97°
+there): 2.07-2.29°.
 """
 
 from __future__ import annotations
@@ -38,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 AGREE_DEG = 15.0
+GAIN_PX = 15.0  # as the lost-limb search's recover_gain_px
 
 
 def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, key: int, tops) -> np.ndarray:
@@ -64,6 +74,34 @@ def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, ke
             new = eng.fit_limbs(sils[i], valid_of(i), root[i], theta[i], pred, tops, omega=t1 - t0)
             out[i, members] = new[members]
             t0, t1 = t1, out[i].copy()
+    return out
+
+
+def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.ndarray, tops,
+            agree_deg: float = AGREE_DEG, gain_px: float = GAIN_PX) -> np.ndarray:
+    """The registration from the main track ``theta`` and the other-way one ``other`` (F, S): each
+    segment's mean where the two agree within ``agree_deg`` (:func:`average_where_agreeing`);
+    where a limb's two tracks disagree more, one of them lost it, and the limb is taken whole from
+    the other-way track if eq. 7 prefers it by ``gain_px``, both poses have the limb mostly under
+    water (above it eq. 7 counts nothing: an arm in the air costs what one over the trunk does)
+    and it does not lie on the other arm (as :mod:`.retrace` refuses); else from the main track."""
+    out = average_where_agreeing(theta, other, agree_deg)
+    below = eng.p.above_water_below
+    for top in tops:
+        limb = np.array(sorted(int(m) for m in eng.rig.subtrees[top]))
+        d = other[:, limb] - theta[:, limb]
+        apart = np.any(np.isfinite(d) & (np.abs(d) >= agree_deg), axis=1) & np.all(np.isfinite(other[:, limb]), axis=1)
+        for i in np.flatnonzero(apart):
+            x = theta[i].copy()
+            x[limb] = other[i, limb]
+            e_main, e_other = eng.objectives(sils[i], valid_of(i), root[i], theta[i], x)
+            if not e_other < e_main - gain_px:
+                continue
+            stats = (eng.measure(sils[i], valid_of(i), root[i], t)[0] for t in (theta[i], x))
+            if not all(st[limb, 1].sum() >= below * st[limb, 0].sum() for st in stats):
+                continue
+            if not eng.lies_on_partner(sils[i], valid_of(i), root[i], x, top):
+                out[i, limb] = other[i, limb]
     return out
 
 
