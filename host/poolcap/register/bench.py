@@ -12,6 +12,10 @@ for speed; its accuracy is reported on those frames). Accuracy is counted on und
 where the segment is not hidden, after right/left identification and gap filling, as the
 pipeline delivers it.
 
+Speed is per-frame CPU time, the least of ``--speed-runs`` runs (2) of each mode on the same
+frames: the machine is shared and its speed moves by a third within minutes (timeit's rule: the
+least time is the code's; the first runs' speed is printed beside it).
+
 The last line is ``register: fps_default=... fps_pso=... segments=15 size=640x360 rmse_max_deg=... swaps=...``.
 """
 
@@ -89,7 +93,8 @@ OUTLIERS = True  # as the fill stage does by default
 
 
 
-def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None, params: dict | None = None):
+def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None, params: dict | None = None,
+                   speed_runs: int = 1):
     from .evaluate import count_swaps, segment_table
     from .pipeline import register_sequence
 
@@ -101,18 +106,29 @@ def evaluate_scene(scene, *, pso_frames: int = 0, pso_params: dict | None = None
     reg = register_sequence(scene.sil, scene.valid, model, key_index=k, mode="default", params=params)
     est = finish(reg, scene, k)
     tracked = np.delete(reg.cpu_s, k)  # the key frame is fitted from the model's own pose, once
+    first = float(np.nanmean(tracked))
+    best = first
+    for _ in range(speed_runs - 1):
+        # the same registration again (it is deterministic): this machine is shared, and its speed
+        # moves by a third within minutes; the least CPU of the runs is the code's (timeit's rule)
+        again = register_sequence(scene.sil, scene.valid, model, key_index=k, mode="default", params=params)
+        best = min(best, float(np.nanmean(np.delete(again.cpu_s, k))))
     out["default"] = {"rows": segment_table(est, scene.angles, scene.names, mask),
                       "swaps": count_swaps(est, scene.angles, scene.names, mask),
-                      "cpu_per_frame": float(np.nanmean(tracked)), "frames": len(scene)}
+                      "cpu_per_frame": best, "cpu_per_frame_first": first, "frames": len(scene)}
     if pso_frames:
         sl = slice(k, min(k + pso_frames, len(scene)))
         sub = _Sub(scene, sl)
         regp = register_sequence(sub.sil, sub.valid, model, key_index=0, mode="pso", params=pso_params)
         estp = finish(regp, sub, 0)
         mp = ~sub.above_water & ~sub.occluded
+        cpu_p = float(np.nanmean(regp.cpu_s[1:]))
+        for _ in range(speed_runs - 1):  # timed as the default mode is, for a fair ratio
+            again = register_sequence(sub.sil, sub.valid, model, key_index=0, mode="pso", params=pso_params)
+            cpu_p = min(cpu_p, float(np.nanmean(again.cpu_s[1:])))
         out["pso"] = {"rows": segment_table(estp, sub.angles, sub.names, mp),
                       "swaps": count_swaps(estp, sub.angles, sub.names, mp),
-                      "cpu_per_frame": float(np.nanmean(regp.cpu_s[1:])), "frames": len(sub.sil)}
+                      "cpu_per_frame": cpu_p, "frames": len(sub.sil)}
         # the default mode on the same frames, for a like-for-like accuracy comparison
         regd = register_sequence(sub.sil, sub.valid, model, key_index=0, mode="default", params=params)
         estd = finish(regd, sub, 0)
@@ -137,7 +153,9 @@ def _pooled(runs: list[dict]) -> dict:
                      "rmse_range": (min(x["rmse"] for x in rs), max(x["rmse"] for x in rs))})
     out["default"] = dict(runs[0]["default"], rows=rows, swaps=sum(run["default"]["swaps"] for run in runs),
                           frames=sum(run["default"]["frames"] for run in runs),
-                          cpu_per_frame=float(np.mean([run["default"]["cpu_per_frame"] for run in runs])))
+                          cpu_per_frame=float(np.mean([run["default"]["cpu_per_frame"] for run in runs])),
+                          cpu_per_frame_first=float(np.mean([run["default"].get("cpu_per_frame_first", run["default"]["cpu_per_frame"])
+                                                             for run in runs])))
     out["seeds"] = len(runs)
     return out
 
@@ -211,6 +229,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="1,2,3,4,5,6,7,8,9",
                     help="swimming scenes rendered with these seeds (bubbles, waves, noise); the table gives the "
                          "mean RMSE and the lowest ICC over them: one rendering alone can lose a limb for a stretch")
+    ap.add_argument("--speed-runs", type=int, default=2,
+                    help="the default mode's speed: the least CPU of this many runs per rendering (the machine is shared)")
     ap.add_argument("--params", type=json.loads, default=None,
                     help='tracker parameters to compare against the defaults, as JSON (TrackParams fields), '
                          'e.g. \'{"retrace": false}\'')
@@ -237,7 +257,8 @@ def main(argv=None) -> int:
             sc = segmented_scene(prof, seconds=args.seconds if prof != "running" else min(args.seconds, 1.5),
                                  seed=seed, **kw)
             t1 = time.time()
-            runs.append(evaluate_scene(sc, pso_frames=args.pso_frames if not runs else 0, params=args.params))
+            runs.append(evaluate_scene(sc, pso_frames=args.pso_frames if not runs else 0, params=args.params,
+                                       speed_runs=args.speed_runs))
             print(f"\n[{name} seed {seed}: rendered and segmented {len(sc)} frames in {t1 - t0:.0f} s, registered in "
                   f"{time.time() - t1:.0f} s]")
         res = _pooled(runs)
@@ -247,8 +268,9 @@ def main(argv=None) -> int:
         fps_d[name] = 1.0 / res["default"]["cpu_per_frame"]
         if "pso" in res:
             fps_p[name] = 1.0 / res["pso"]["cpu_per_frame"]
-            print(f"speed ({name}): default {fps_d[name]:.0f} frames/s, PSO {fps_p[name]:.2f} frames/s per core "
-                  f"(x{fps_d[name] / fps_p[name]:.0f}); on the PSO's frames default "
+            print(f"speed ({name}): default {fps_d[name]:.0f} frames/s (the least CPU of {args.speed_runs} runs per "
+                  f"rendering; first runs {1.0 / res['default']['cpu_per_frame_first']:.0f}), PSO {fps_p[name]:.2f} "
+                  f"frames/s per core (x{fps_d[name] / fps_p[name]:.0f}); on the PSO's frames default "
                   f"{1.0 / res['default_same_frames']['cpu_per_frame']:.0f} frames/s")
     fc = "front_crawl" if "front_crawl" in fps_d else next(iter(fps_d))
     rmse_max = max(all_rmse, default=float("nan"))
