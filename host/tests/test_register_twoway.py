@@ -30,8 +30,9 @@ def test_the_near_arm_is_the_limb_tracked_both_ways_by_default():
     assert names(TrackParams(two_way="arms")) == ["upper_arm_r", "upper_arm_l"]
     assert sorted(names(TrackParams(two_way="limbs"))) == ["thigh_l", "thigh_r", "upper_arm_l", "upper_arm_r"]
     assert names(TrackParams(two_way="off")) == []
-    assert [prof.segments[t].name for t in Tracker(Rig.from_model(m, near_side="l"), (H, W)).two_way_tops()] == [
-        "upper_arm_l"]
+    assert [prof.segments[t].name for t in Tracker(Rig.from_model(m, near_side="l"), (H, W),
+                                                   TrackParams(two_way="near_arm")).two_way_tops()] == ["upper_arm_l"]
+    assert [rig.in_front(t) for t in Tracker(rig, (H, W), TrackParams(two_way="arms")).two_way_tops()] == [True, False]
     with pytest.raises(UserError, match="two_way = 'both'"):
         Tracker(rig, (H, W), TrackParams(two_way="both")).two_way_tops()
 
@@ -120,3 +121,19 @@ def test_an_arm_above_the_surface_is_not_chosen_by_eq7():
     e_wrong, e_up = (tr.objective(cost_map(sils_up[3], valid), r, t) for t in (wrong[3], up[3]))
     assert e_up < e_wrong - 15.0  # eq. 7 would take the raised arm
     assert np.array_equal(out, wrong)  # but it is above water: the main track stays
+
+
+def test_a_limb_not_averaged_keeps_the_main_track_where_the_two_agree():
+    from poolcap.register.twoway import combine
+
+    m, rig, r, truth, sils, arm = _arm_turning(n=5)
+    tr = Tracker(rig, (H, W))
+    root = np.repeat(r[None], len(truth), 0)
+    near = truth.copy()
+    near[:, arm] += 4.0  # within the agreement: a lag, not a loss
+    valid_of = lambda i: np.ones((H, W), bool)
+    tops = tr.two_way_tops()
+    averaged = combine(tr, sils, valid_of, root, near, truth, tops)
+    assert np.allclose(averaged[:, arm], truth[:, arm] + 2.0)
+    kept = combine(tr, sils, valid_of, root, near, truth, tops, averaged=[])
+    assert np.array_equal(kept, near)

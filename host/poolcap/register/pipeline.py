@@ -81,16 +81,19 @@ def _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu) -> 
 
 
 def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
-    """The near arm (``TrackParams.two_way``) tracked the other way in time as well, and the two
-    tracks averaged where they agree (:mod:`.twoway`); the changed frames' statistics and eq. 7
-    recomputed, the CPU spread over the tracked frames."""
+    """The arms (``TrackParams.two_way``) tracked the other way in time as well and combined with
+    the main track (:mod:`.twoway`); the changed frames' statistics and eq. 7 recomputed, the CPU
+    spread over the tracked frames."""
     from .twoway import combine, limbs_other_way
 
     F = len(theta)
     t0 = time.process_time()
     tops = eng.two_way_tops()
     other = limbs_other_way(eng, sils, valid_of, root, theta, k, tops)
-    mixed = combine(eng, sils, valid_of, root, theta, other, tops, eng.p.two_way_agree_deg, eng.p.two_way_gain_px)
+    # a lag to cancel only in front of the body: a far limb inside the outline is hidden there
+    averaged = [t for t in tops if eng.rig.in_front(t)]
+    mixed = combine(eng, sils, valid_of, root, theta, other, tops, eng.p.two_way_agree_deg, eng.p.two_way_gain_px,
+                    averaged=averaged)
     for i in np.flatnonzero(np.any(mixed != theta, axis=1)):
         theta[i] = mixed[i]
         stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])
@@ -120,7 +123,7 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
 
     Tracking starts at ``key_index`` (the model's key frame, where the model's own pose is the
     answer) and runs forward to the end, then backward to the start; re-placed limbs are tracked
-    back (:mod:`.retrace`), and the near arm also from both ends inward (:mod:`.twoway`). ``frames`` restricts the
+    back (:mod:`.retrace`), and the arms also from both ends inward (:mod:`.twoway`). ``frames`` restricts the
     work to a subset (the rest are NaN), e.g. for the slow mode.
     """
     with _opencv_on_one_thread():

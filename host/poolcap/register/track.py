@@ -99,8 +99,8 @@ class TrackParams:
     retrace_max_frames: int = 60  # ... at most this far
     retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
     retrace_misses: int = 3  # ... until this many frames in a row gain nothing
-    two_way: str = "near_arm"  # these limbs tracked the other way in time too, averaged where they
-    # agree (twoway.py): "near_arm" (the arm in front of the body), "arms", "limbs" or "off"
+    two_way: str = "near_arm"  # these limbs tracked the other way in time too (twoway.py): "near_arm"
+    # (the one in front of the body), "arms", "limbs" (legs too) or "off"
     two_way_agree_deg: float = TWO_WAY_AGREE_DEG  # ... within this; further apart, the one eq. 7 prefers
     two_way_gain_px: float = TWO_WAY_GAIN_PX  # ... by this much (else the main track)
 

@@ -28,11 +28,17 @@ renderings a little better still (near forearm 1.82°), but on the demo recordin
 arm 13.4 -> 17.7-18.0° in one and 15.8 -> 18.7° in another (an arm above the surface costs what
 one lying over the trunk does). It costs a tenth of the tracker's CPU (x1.10-1.13, timed within
 the same runs).
-Which limbs (``TrackParams.two_way``): the far arm too measured worse (18 renderings: forearm 1.60
--> 1.71°, hand 3.26 -> 3.36°; inside the body's outline it is hidden behind the trunk, where the
-tracker holds its elbow and the fill keeps the registration's forearm angle); the legs too
-helped on the renderings (nine: feet 2.39 / 2.91 -> 2.19 / 2.76°) but not on the demo recordings
-(near thigh 4.3 / 3.5 / 3.4 -> 4.6 / 3.3 / 3.9°, far foot 4.9 -> 5.5° in one) and doubled the cost.
+Which limbs (``TrackParams.two_way``). Only a limb in front of the body is averaged: a far limb
+inside the body's outline is hidden behind the trunk, where the tracker holds its elbow and the
+fill keeps the registration's forearm angle (averaged too, the far arm measured worse: 18
+renderings, forearm 1.60 -> 1.71°, hand 3.26 -> 3.36°). The far arm tracked both ways with the eq. 7
+choice alone ("arms"): 18 renderings far upper arm 1.83 -> 1.69°, forearm 1.60 -> 1.58°, hand
+3.26 -> 2.51°; three demo recordings far hand 21.3 / 22.9 / 27.5 -> 19.7 / 18.2 / 26.4°, forearm
+10.9 / 16.9 / 17.4 -> 11.1 / 17.6 / 16.7°; but 5-7 % more CPU (``make bench-register`` then read
+fps_default=122, first runs 115, against the 120 target on a slow hour), so it is not the
+default. The legs too ("limbs") helped on the renderings (nine: feet 2.39 / 2.91 -> 2.19 /
+2.76°, averaged) but not on the demo recordings (near thigh 4.3 / 3.5 / 3.4 -> 4.6 / 3.3 / 3.9°,
+far foot 4.9 -> 5.5° in one) and doubled the cost.
 Tried and left out (near forearm over 18 renderings, against 1.97° for the mean): the smoother
 of the two tracks per stretch instead of their mean 2.15°; one sweep a frame for the other-way
 track 2.08°, and without its elbow slide 2.67° (the slide is what finds the arm there);
@@ -78,14 +84,20 @@ def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, ke
 
 
 def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.ndarray, tops,
-            agree_deg: float = AGREE_DEG, gain_px: float = GAIN_PX) -> np.ndarray:
-    """The registration from the main track ``theta`` and the other-way one ``other`` (F, S): each
-    segment's mean where the two agree within ``agree_deg`` (:func:`average_where_agreeing`);
-    where a limb's two tracks disagree more, one of them lost it, and the limb is taken whole from
-    the other-way track if eq. 7 prefers it by ``gain_px``, both poses have the limb mostly under
-    water (above it eq. 7 counts nothing: an arm in the air costs what one over the trunk does)
-    and it does not lie on the other arm (as :mod:`.retrace` refuses); else from the main track."""
-    out = average_where_agreeing(theta, other, agree_deg)
+            agree_deg: float = AGREE_DEG, gain_px: float = GAIN_PX, averaged=None) -> np.ndarray:
+    """The registration from the main track ``theta`` and the other-way one ``other`` (F, S) of
+    the limbs ``tops``. For the limbs in ``averaged`` (default: all of them), each segment's mean
+    where the two agree within ``agree_deg`` (:func:`average_where_agreeing`); the others keep the
+    main track there. Where a limb's two tracks disagree more, one of them lost it, and the limb
+    is taken whole from the other-way track if eq. 7 prefers it by ``gain_px``, both poses have
+    the limb mostly under water (above it eq. 7 counts nothing: an arm in the air costs what one
+    over the trunk does) and it does not lie on the other arm (as :mod:`.retrace` refuses); else
+    from the main track."""
+    averaged = list(tops) if averaged is None else list(averaged)
+    mean_cols = np.zeros(theta.shape[1], bool)
+    for t in averaged:
+        mean_cols[list(eng.rig.subtrees[t])] = True
+    out = np.where(mean_cols, average_where_agreeing(theta, other, agree_deg), theta)
     below = eng.p.above_water_below
     for top in tops:
         limb = np.array(sorted(int(m) for m in eng.rig.subtrees[top]))
