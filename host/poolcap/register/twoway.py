@@ -109,7 +109,9 @@ def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.
             e_main, e_other = eng.objectives(sils[i], valid_of(i), root[i], theta[i], x)
             if not e_other < e_main - gain_px:
                 continue
-            stats = (eng.measure(sils[i], valid_of(i), root[i], t)[0] for t in (theta[i], x))
+            sil = np.ascontiguousarray(sils[i], dtype=np.bool_)
+            valid = np.ascontiguousarray(valid_of(i), dtype=np.bool_)
+            stats = (eng.stats(sil, valid, root[i], t) for t in (theta[i], x))  # eq. 7 is known: the shares only
             if not all(st[limb, 1].sum() >= below * st[limb, 0].sum() for st in stats):
                 continue
             if not eng.lies_on_partner(sils[i], valid_of(i), root[i], x, top):
