@@ -54,6 +54,20 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 2.53 -> 1.91° RMSE (ICC 0.895 -> 0.922), thighs 1.20 / 1.49 -> 1.00 / 1.05°, shank_l 1.89 ->
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
+#
+# Tried and left out (22 December 2026): both legs with the thighs exchanged. Out of a flutter
+# kick's crossing the model's legs can come with each knee in the other's place, the feet where
+# they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px worse
+# than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks re-aimed
+# +-40° without the prediction's pull, kept when eq. 7 beats the same re-aim without the exchange
+# by 4 % of the legs' points, tried where 4-12 % of the legs' points miss the silhouette (0.7 % of
+# the CPU). 18 front crawl renderings: thighs 1.33 -> 0.82°, shanks 1.58 / 1.50 -> 0.80 / 0.68°,
+# every exchange a correction; the bench's lowest shank ICC 0.940 -> 0.998. But on the demo's
+# recordings (noise, splash) one was unchanged and two lost their legs for 150-200 frames (shanks
+# 2.5 / 7.0 -> 15.0 / 14.7° RMSE): after a right exchange the track went another way and the legs
+# later crossed where the feet were lost in the splash; with the shanks exchanged as a candidate
+# too, eq. 7 chose crossed shanks for the lost feet's sake. On the sprint the one exchange kept
+# swapped the legs whole (hip 1.91 -> 2.03°).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 
 
