@@ -55,7 +55,7 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 #
-# Tried and left out (22 December 2026): both legs with the thighs exchanged. Out of a flutter
+# Tried and left out (21 December 2026): both legs with the thighs exchanged. Out of a flutter
 # kick's crossing the model's legs can come with each knee in the other's place, the feet where
 # they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px worse
 # than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks re-aimed
