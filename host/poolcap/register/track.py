@@ -54,21 +54,22 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 2.53 -> 1.91° RMSE (ICC 0.895 -> 0.922), thighs 1.20 / 1.49 -> 1.00 / 1.05°, shank_l 1.89 ->
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
-#
-# Tried and left out (21 December 2026): both legs with the thighs exchanged. Out of a flutter
-# kick's crossing the model's legs can come with each knee in the other's place, the feet where
-# they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px worse
-# than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks re-aimed
-# +-40° without the prediction's pull, kept when eq. 7 beats the same re-aim without the exchange
-# by 4 % of the legs' points, tried where 4-12 % of the legs' points miss the silhouette (0.7 % of
-# the CPU). 18 front crawl renderings: thighs 1.33 -> 0.82°, shanks 1.58 / 1.50 -> 0.80 / 0.68°,
-# every exchange a correction; the bench's lowest shank ICC 0.940 -> 0.998. But on the demo's
-# recordings (noise, splash) one was unchanged and two lost their legs for 150-200 frames (shanks
-# 2.5 / 7.0 -> 15.0 / 14.7° RMSE): after a right exchange the track went another way and the legs
-# later crossed where the feet were lost in the splash; with the shanks exchanged as a candidate
-# too, eq. 7 chose crossed shanks for the lost feet's sake. On the sprint the one exchange kept
-# swapped the legs whole (hip 1.91 -> 2.03°).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
+# Tried and left out (21 December 2026): both legs tried with the thighs exchanged. Out of a
+# flutter kick's crossing the model's legs can come with each knee in the other's place, the feet
+# where they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px
+# worse than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks
+# re-aimed +-40° without the prediction's pull, feet kept; kept when eq. 7 beats both the pose
+# and the same re-aim without the exchange by 4 % of the legs' points, and refused when it moves
+# each ankle to the other's place (eq. 7 preferred legs exchanged whole by 150 px on a recording:
+# the near and far leg models differ); tried where 4-12 % of the legs' points miss the silhouette
+# (0.7 % of the CPU). 18 front crawl renderings: thighs 1.33 -> 0.82°, shanks 1.58 / 1.50 -> 0.80 /
+# 0.68°, every exchange a correction; the bench's lowest shank ICC 0.940 -> 0.998. Six recordings
+# through the daemon (the demo's scene three times, seeds 2-4 once), shanks RMSE: two unchanged,
+# 7.0 / 4.8 -> 15.2 / 15.7° (a right exchange, then the legs exchanged whole for 160 frames, longer
+# than poolcap.sides mends), 7.7 / 10.1 -> 7.6 / 10.0, 12.9 / 13.2 -> 14.5 / 15.6, 10.0 / 9.3 ->
+# 8.4 / 11.5°. Exchanging the shanks too chose crossed shanks where the feet were lost in the
+# splash. On the sprint the one exchange swapped the legs whole (hip 1.91 -> 2.03°).
 
 
 @dataclass
@@ -513,6 +514,11 @@ class Tracker:
                 if e < e_best - max(p.recover_gain_px, p.recover_gain_share * n_pts):
                     st_t = self.stats(sil, valid, root_uv, trial, internal=True)
                     uw_pts = st_t[sub, 1].sum()
+                    # Tried and left out: refusing an arm re-placed mostly inside the rest of the
+                    # body (under 35 % of its points its own). On a recording of seed 4 the near arm
+                    # re-placed into the trunk started a swap of both arms over 190 frames, and the
+                    # rule mended it (arms 72 -> 9-24° RMSE), but on two of the demo's three
+                    # recordings both arms were then lost for the whole recording (110°).
                     if (uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts
                             and self._share_on_partner(seg, valid) <= self._max_partner[seg]
                             and not self._on_partner_angle(seg, trial)):
