@@ -3,12 +3,14 @@
 #   render a scene → serve it as a camera (replay device) → record with poolcapd, started and
 #   stopped through poolcapctl → serve the session with poolcap-syncd on loopback → pull it into
 #   the laptop library with poolcap sync → run every analysis stage → the coach's report.
-# Everything it makes goes to out/demo/ (removed at the start of each run).
+# Everything it makes goes to out/demo/ (removed at the start of each run). DEMO_SEED renders
+# another scene (default 1) and DEMO_OUT puts it elsewhere: make bench-recordings runs several.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${POOLCAP_BUILD:-build}
 BUILD=$(cd "$BUILD" && pwd)
-OUT=out/demo
+OUT=${DEMO_OUT:-out/demo}
+SEED=${DEMO_SEED:-1}
 PC=.venv/bin/poolcap
 REPLAY=$BUILD/replay/libpoolcap-v4l2replay.so
 rm -rf "$OUT"
@@ -24,7 +26,7 @@ wait_for() { # wait_for FILE SECONDS
 }
 
 step "1/6 render a front-crawl scene: 17 s, 1280x720 MJPEG, 120 fps, bubbles, surface, caustics"
-$PC synth --profile front_crawl --seconds 17 --fps 120 --size 1280x720 --format mjpeg --seed 1 \
+$PC synth --profile front_crawl --seconds 17 --fps 120 --size 1280x720 --format mjpeg --seed "$SEED" \
   --height-px 300 --speed 0.8 --athlete-height 1.75 \
   -o "$OUT/scene"
 

@@ -15,7 +15,9 @@ from poolcap.register.evaluate import angle_diff
 from poolcap.synth import truth as synth_truth
 
 
-def main(session: str, truth_path: str) -> int:
+def segment_errors(session, truth_path) -> list[tuple[str, np.ndarray]]:
+    """Per segment, the absolute errors (degrees) of the filled angles on the frames where the
+    truth has it under water, not hidden and in view."""
     motion = np.load(Path(session) / "analysis" / "fill" / "motion.npz")
     truth = synth_truth.load(truth_path)
     seq = motion["sequence"]
@@ -25,11 +27,15 @@ def main(session: str, truth_path: str) -> int:
     est = motion["theta_deg"][ok]
     true = truth.angles_deg[ti]
     seen = ~truth.above_water[ti] & ~truth.occluded[ti] & truth.in_frame[ti] & np.isfinite(true) & np.isfinite(est)
+    return [(str(name), np.abs(angle_diff(est[seen[:, i], i], true[seen[:, i], i])))
+            for i, name in enumerate(motion["segment_names"])]
+
+
+def main(session: str, truth_path: str) -> int:
     print(f"{'segment':12s} {'frames':>6s} {'median':>7s} {'p90':>6s} {'RMSE':>6s}  (degrees, against the scene's truth)")
-    for i, name in enumerate(motion["segment_names"]):
-        d = np.abs(angle_diff(est[seen[:, i], i], true[seen[:, i], i]))
+    for name, d in segment_errors(session, truth_path):
         if len(d):
-            print(f"{str(name):12s} {len(d):6d} {np.median(d):7.1f} {np.percentile(d, 90):6.1f} "
+            print(f"{name:12s} {len(d):6d} {np.median(d):7.1f} {np.percentile(d, 90):6.1f} "
                   f"{np.sqrt(np.mean(d ** 2)):6.1f}")
     return 0
 

@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import UserError
 from . import kernels as K
 from . import search as S
+from .knees import exchanged_knees, leg_pair
 from .rig import Rig
 from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 
@@ -55,8 +56,8 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
-# Tried and left out (21 December 2026): both legs tried with the thighs exchanged. Out of a
-# flutter kick's crossing the model's legs can come with each knee in the other's place, the feet
+# Off by default (21 December 2026, TrackParams.knee_exchange): both legs tried with the thighs
+# exchanged (knees.py). Out of a flutter kick's crossing the model's legs can come with each knee in the other's place, the feet
 # where they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px
 # worse than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks
 # re-aimed +-40° without the prediction's pull, feet kept; kept when eq. 7 beats both the pose
@@ -68,7 +69,8 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # through the daemon (the demo's scene three times, seeds 2-4 once), shanks RMSE: two unchanged,
 # 7.0 / 4.8 -> 15.2 / 15.7° (a right exchange, then the legs exchanged whole for 160 frames, longer
 # than poolcap.sides mends), 7.7 / 10.1 -> 7.6 / 10.0, 12.9 / 13.2 -> 14.5 / 15.6, 10.0 / 9.3 ->
-# 8.4 / 11.5°. Exchanging the shanks too chose crossed shanks where the feet were lost in the
+# 8.4 / 11.5°; five more (make bench-recordings, --again), thighs and shanks pooled: 6.1 / 6.5 /
+# 9.2 / 8.1 / 13.1 -> 6.8 / 5.7 / 13.3 / 8.1 / 6.8°. Exchanging the shanks too chose crossed shanks where the feet were lost in the
 # splash. On the sprint the one exchange swapped the legs whole (hip 1.91 -> 2.03°).
 
 
@@ -110,6 +112,14 @@ class TrackParams:
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
     recover_velocity_reset_deg: float = 10.0  # a segment re-placed this far starts the next frame at rest
+    knee_exchange: bool = False  # try both legs with the thighs exchanged (knees.py; off: see the
+    # note at SWEEPS) ...
+    knee_exchange_miss_share: float = 0.04  # ... in a frame where this share of the legs' under-water
+    # points are off the silhouette ...
+    knee_exchange_miss_max: float = 0.12  # ... and no more (legs further off are lost, not exchanged:
+    # the lost-limb search's case)
+    knee_exchange_gain_share: float = 0.04  # ... kept if eq. 7 drops by this share of the legs' points
+    knee_exchange_range_deg: float = 40.0  # ... the shanks re-aimed within this range
     retrace: bool = True  # a re-placed limb is tracked back over the frames before it (retrace.py)
     retrace_max_frames: int = 60  # ... at most this far
     retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
@@ -217,6 +227,10 @@ class Tracker:
         self._pre_recover = np.zeros(rig.n)
         self._arm_tops = {t for t in self._limb_tops if arm[t]}
         self._replaced: list[int] = []
+        self._thighs = leg_pair(rig)
+        self._leg_segments = np.array([] if self._thighs is None else
+                                      [int(m) for t in self._thighs for m in rig.subtrees[t]], np.int64)
+        self._leg_points = int(sum(rig.off[m + 1] - rig.off[m] for m in self._leg_segments))
         # how far the joint to a segment's main child slides in the first sweep: wide for the
         # arms (an elbow bent where the arm is straight, the hand in place), not for the legs,
         # which cross each other every kick in a side view: the other leg's pixels hold a knee
@@ -399,6 +413,9 @@ class Tracker:
         self._replaced = []
         if not wide:
             theta, st, refits = self._recover(sil, valid, cost, root_uv, theta, st)
+            if self._thighs is not None and p.knee_exchange and (
+                    p.knee_exchange_miss_share <= self._legs_miss(st) <= p.knee_exchange_miss_max):
+                theta, st = self._untangle_knees(sil, valid, cost, root_uv, theta, st)
         # inside the rest of the body (every other segment counts here, near or far)
         self._hidden = st[:, 3] < p.hidden_below * np.maximum(st[:, 1], 1)
         if np.array_equal(self._last_theta, theta):
@@ -534,6 +551,25 @@ class Tracker:
         if kept:
             st = self.stats(sil, valid, root_uv, theta, internal=True)
         return theta, st, kept
+
+    def _legs_miss(self, st) -> float:
+        """Share of the legs' under-water points off the silhouette (``st`` from :meth:`stats`).
+        With the knees exchanged the shanks cross and a median 7 % of the legs' points miss; in
+        nine frames of ten of the rest under 3 % (front crawl renderings 1-3, 7, 11, 13, 15)."""
+        legs = self._leg_segments
+        return float((st[legs, 1] - st[legs, 2]).sum()) / max(float(st[legs, 1].sum()), 1.0)
+
+    def _untangle_knees(self, sil, valid, cost, root_uv, theta, st):
+        """Both legs with the thighs exchanged (:mod:`.knees`), kept when eq. 7 drops by a large
+        share of the legs' points; the legs then start the next frame at rest. Not traced back
+        (:mod:`.retrace`): the exchange is found where the wrong stretch begins in the tracking's
+        order (18 front crawl renderings: the same result with and without)."""
+        p = self.p
+        cand, gain = exchanged_knees(self, cost, root_uv, theta, self._thighs)
+        if gain < p.knee_exchange_gain_share * self._leg_points:
+            return theta, st
+        self._velocity_reset |= np.abs(cand - theta) > p.recover_velocity_reset_deg
+        return cand, self.stats(sil, valid, root_uv, cand, internal=True)
 
     def _on_partner_angle(self, seg: int, theta) -> bool:
         """An arm re-placed along the other arm (their first segments within
