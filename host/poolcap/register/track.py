@@ -535,7 +535,10 @@ class Tracker:
                     # body (under 35 % of its points its own). On a recording of seed 4 the near arm
                     # re-placed into the trunk started a swap of both arms over 190 frames, and the
                     # rule mended it (arms 72 -> 9-24° RMSE), but on two of the demo's three
-                    # recordings both arms were then lost for the whole recording (110°).
+                    # recordings both arms were then lost for the whole recording (110°). Only for
+                    # an arm that was above water before the search: the same on seed 4, five
+                    # bench-recordings mixed (arms 20.7 / 18.2 / 18.0 / 22.4 / 21.7 -> 20.7 / 18.8 /
+                    # 18.0 / 21.2 / 24.3°), and one of the demo scene's three lost both arms (110°).
                     if (uw_pts > 0 and st_t[sub, 2].sum() >= p.recover_min_fit * uw_pts
                             and self._share_on_partner(seg, valid) <= self._max_partner[seg]
                             and not self._on_partner_angle(seg, trial)):
