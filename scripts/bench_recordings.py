@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from demo_accuracy import segment_errors
+from demo_accuracy import coach_numbers, segment_errors
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "bench-recordings"
@@ -84,10 +84,11 @@ def pooled(errors: dict[str, np.ndarray], group: tuple[str, ...]) -> float:
 
 
 def main(seeds: list[int], extra: Path | None) -> int:
-    results = {}
+    results, coach = {}, {}
     for seed in seeds:
         session, truth = record(seed) if extra is None else again(seed, extra)
         results[seed] = dict(segment_errors(session, truth))
+        coach[seed] = coach_numbers(session, truth)
         print(f"[seed {seed}: {session.relative_to(ROOT)}]", flush=True)
     names = list(results[seeds[0]])
     head = " ".join(f"{'seed ' + str(s):>14s}" for s in seeds)
@@ -109,6 +110,11 @@ def main(seeds: list[int], extra: Path | None) -> int:
         summary[f"{g}_rmse_deg_seed{base}"] = round(b, 1)
         summary[f"{g}_rmse_deg_worst"] = round(worst, 1)
         summary[f"{g}_ratio_worst"] = round(worst / b, 2) if b > 0 else float("nan")
+    print("\nthe coach's numbers, measured / true")
+    for key in coach[base]:
+        print(f"  {key:16s}" + "".join(f"  seed {s}: {coach[s][key][0]:.2f} / {coach[s][key][1]:.2f}" for s in seeds))
+        summary[f"{key.rsplit('_', 1)[0]}_err_pct_worst"] = round(
+            max(abs(coach[s][key][0] / coach[s][key][1] - 1) for s in seeds) * 100, 1)
     print("recordings: seeds=" + ",".join(map(str, seeds)) + " " + " ".join(f"{k}={v}" for k, v in summary.items()))
     return 0
 

@@ -31,6 +31,25 @@ def segment_errors(session, truth_path) -> list[tuple[str, np.ndarray]]:
             for i, name in enumerate(motion["segment_names"])]
 
 
+def coach_numbers(session, truth_path) -> dict[str, tuple[float, float]]:
+    """What a coach reads first, as the kinematics stage measured it and as the scene's truth has
+    it: mean speed (m/s, the root's drift) and stroke rate (cycles/min, the arms' period)."""
+    import json
+
+    from poolcap.kinematics.cycles import rotation_period
+
+    truth = np.load(truth_path)
+    names = list(truth["segment_names"])
+    t = (truth["timestamp_ns"] - truth["timestamp_ns"][0]) / 1e9
+    here = truth["swimmer_present"]
+    arms = [truth["angles_deg"][here, names.index(a)] for a in ("upper_arm_r", "upper_arm_l")]
+    rate_true = 60.0 / rotation_period(t[here], arms)
+    speed_true = abs(np.polyfit(t[here], truth["root_uv"][here, 0], 1)[0]) / float(truth["px_per_m"])
+    summary = json.loads((Path(session) / "analysis" / "kinematics" / "stage.json").read_text())["summary"]
+    return {"mean_speed_mps": (summary["mean_speed_mps"], speed_true),
+            "stroke_rate_cpm": (summary["stroke_rate_cpm"], rate_true)}
+
+
 def main(session: str, truth_path: str) -> int:
     print(f"{'segment':12s} {'frames':>6s} {'median':>7s} {'p90':>6s} {'RMSE':>6s}  (degrees, against the scene's truth)")
     for name, d in segment_errors(session, truth_path):

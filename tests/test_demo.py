@@ -39,20 +39,11 @@ def test_demo_runs_the_main_job_end_to_end(build_dir):
         for plot in ("force_by_segment.png", "force_by_term.png", "com_and_attitude.png", "joint_torques.png"):
             assert (s / "analysis" / "swum" / mode / plot).stat().st_size > 5_000, (mode, plot)
     # what a coach reads first, against the rendered scene's truth
-    import numpy as np
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from demo_accuracy import coach_numbers
 
-    from poolcap.kinematics.cycles import rotation_period
-
-    truth = np.load(ROOT / "out" / "demo" / "scene.truth.npz")
-    names = list(truth["segment_names"])
-    t = (truth["timestamp_ns"] - truth["timestamp_ns"][0]) / 1e9
-    here = truth["swimmer_present"]
-    arms = [truth["angles_deg"][here, names.index(a)] for a in ("upper_arm_r", "upper_arm_l")]
-    rate_true = 60.0 / rotation_period(t[here], arms)
-    speed_true = abs(np.polyfit(t[here], truth["root_uv"][here, 0], 1)[0]) / float(truth["px_per_m"])
-    summary = stages["kinematics"]["summary"]
-    assert abs(summary["stroke_rate_cpm"] / rate_true - 1) < 0.15, (summary, rate_true)
-    assert abs(summary["mean_speed_mps"] / speed_true - 1) < 0.15, (summary, speed_true)
+    for name, (measured, true) in coach_numbers(s, ROOT / "out" / "demo" / "scene.truth.npz").items():
+        assert abs(measured / true - 1) < 0.15, (name, measured, true)
     # the per-segment comparison the README quotes runs on it
     acc = subprocess.run([sys.executable, str(ROOT / "scripts" / "demo_accuracy.py"), str(s),
                           str(ROOT / "out" / "demo" / "scene.truth.npz")], capture_output=True, text=True, timeout=120)
