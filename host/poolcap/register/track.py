@@ -259,9 +259,11 @@ class Tracker:
         # recovery or over the body stalls under the damped velocity and falls behind the stroke).
         # Re-analysed recordings, near upper arm RMSE better on all eight (demo scene 16.6 / 15.8 /
         # 13.4 -> 11.6 / 8.7 / 6.0°; five bench-recordings, arms pooled 20.7 / 18.2 / 18.0 / 22.4 /
-        # 21.7 -> 13.0 / 8.2 / 16.1 / 15.6 / 18.8°), but the legs then came out exchanged whole for
-        # 150-160 frames in four of them, longer than poolcap.sides mends (120), shanks 2.5-7 ->
-        # 6-14°. At 0.3 one recording lost both arms (107°). It wants leg swaps mended first.
+        # 21.7 -> 13.0 / 8.2 / 16.1 / 15.6 / 18.8°), but the legs worse on six of the eight (demo
+        # scene shanks 5.2 / 2.5 / 7.0 -> 13.5 / 6.4 / 11.5°; bench-recordings legs pooled 6.1 / 6.5
+        # / 9.2 / 8.1 / 13.1 -> 14.1 / 7.7 / 15.5 / 6.5 / 8.0°): on the one looked at, the legs
+        # came out exchanged whole for 160 frames, longer than poolcap.sides mends (120). At 0.3
+        # one recording lost both arms (107°). It wants long leg swaps mended first.
         r1, t1 = self.history[-1]
         if len(self.history) < 2:
             return r1.copy(), t1.copy(), np.zeros_like(t1)
