@@ -257,7 +257,7 @@ class Tracker:
         # Tried, not yet kept (21 December 2026): a front-crawl arm predicted to turn at least 0.8 of
         # its mean rate over the last 60 frames (where the silhouette cannot decide, an arm in its
         # recovery or over the body stalls under the damped velocity and falls behind the stroke).
-        # Re-analysed recordings, near upper arm RMSE better on all eight (demo scene 16.6 / 15.8 /
+        # Re-analysed recordings, the arms better on all eight (near upper arm on the demo scene 16.6 / 15.8 /
         # 13.4 -> 11.6 / 8.7 / 6.0°; five bench-recordings, arms pooled 20.7 / 18.2 / 18.0 / 22.4 /
         # 21.7 -> 13.0 / 8.2 / 16.1 / 15.6 / 18.8°), but the legs worse on six of the eight (demo
         # scene shanks 5.2 / 2.5 / 7.0 -> 13.5 / 6.4 / 11.5°; bench-recordings legs pooled 6.1 / 6.5
