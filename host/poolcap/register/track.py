@@ -57,21 +57,22 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # Off by default (21 December 2026, TrackParams.knee_exchange): both legs tried with the thighs
-# exchanged (knees.py). Out of a flutter kick's crossing the model's legs can come with each knee in the other's place, the feet
-# where they belong and the shanks crossed (front crawl rendering 7: 30 frames, eq. 7 185-660 px
-# worse than the truth, no one-leg move out of it). The candidate: thighs exchanged, shanks
-# re-aimed +-40° without the prediction's pull, feet kept; kept when eq. 7 beats both the pose
-# and the same re-aim without the exchange by 4 % of the legs' points, and refused when it moves
-# each ankle to the other's place (eq. 7 preferred legs exchanged whole by 150 px on a recording:
-# the near and far leg models differ); tried where 4-12 % of the legs' points miss the silhouette
-# (0.7 % of the CPU). 18 front crawl renderings: thighs 1.33 -> 0.82°, shanks 1.58 / 1.50 -> 0.80 /
-# 0.68°, every exchange a correction; the bench's lowest shank ICC 0.940 -> 0.998. Six recordings
-# through the daemon (the demo's scene three times, seeds 2-4 once), shanks RMSE: two unchanged,
-# 7.0 / 4.8 -> 15.2 / 15.7° (a right exchange, then the legs exchanged whole for 160 frames, longer
-# than poolcap.sides mends), 7.7 / 10.1 -> 7.6 / 10.0, 12.9 / 13.2 -> 14.5 / 15.6, 10.0 / 9.3 ->
-# 8.4 / 11.5°; five more (make bench-recordings, --again), thighs and shanks pooled: 6.1 / 6.5 /
-# 9.2 / 8.1 / 13.1 -> 6.8 / 5.7 / 13.3 / 8.1 / 6.8°. Exchanging the shanks too chose crossed shanks where the feet were lost in the
-# splash. On the sprint the one exchange swapped the legs whole (hip 1.91 -> 2.03°).
+# exchanged (knees.py). Out of a flutter kick's crossing the model's legs can come with each knee in
+# the other's place, the feet where they belong and the shanks crossed (front crawl rendering 7: 30
+# frames, eq. 7 185-660 px worse than the truth, no one-leg move out of it). The candidate: thighs
+# exchanged, shanks re-aimed +-40° without the prediction's pull, feet kept; kept when eq. 7 beats
+# both the pose and the same re-aim without the exchange by 4 % of the legs' points, and refused
+# when it moves each ankle to the other's place (eq. 7 preferred legs exchanged whole by 150 px on a
+# recording: the near and far leg models differ); tried where 4-12 % of the legs' points miss the
+# silhouette (0.7 % of the CPU). 18 front crawl renderings: thighs 1.33 -> 0.82°, shanks 1.58 / 1.50
+# -> 0.80 / 0.68°, every exchange a correction; the bench's lowest shank ICC 0.940 -> 0.998. Six
+# recordings through the daemon (the demo's scene three times, seeds 2-4 once), shanks RMSE: two
+# unchanged, 7.0 / 4.8 -> 15.2 / 15.7° (a right exchange, then the legs exchanged whole for 160
+# frames, longer than poolcap.sides mends), 7.7 / 10.1 -> 7.6 / 10.0, 12.9 / 13.2 -> 14.5 / 15.6,
+# 10.0 / 9.3 -> 8.4 / 11.5°; five more (make bench-recordings, --again), thighs and shanks pooled:
+# 6.1 / 6.5 / 9.2 / 8.1 / 13.1 -> 6.8 / 5.7 / 13.3 / 8.1 / 6.8°. Exchanging the shanks too chose
+# crossed shanks where the feet were lost in the splash. On the sprint the one exchange swapped the
+# legs whole (hip 1.91 -> 2.03°).
 
 
 @dataclass
@@ -257,13 +258,13 @@ class Tracker:
         # Tried, not yet kept (21 December 2026): a front-crawl arm predicted to turn at least 0.8 of
         # its mean rate over the last 60 frames (where the silhouette cannot decide, an arm in its
         # recovery or over the body stalls under the damped velocity and falls behind the stroke).
-        # Re-analysed recordings, the arms better on all eight (near upper arm on the demo scene 16.6 / 15.8 /
-        # 13.4 -> 11.6 / 8.7 / 6.0°; five bench-recordings, arms pooled 20.7 / 18.2 / 18.0 / 22.4 /
-        # 21.7 -> 13.0 / 8.2 / 16.1 / 15.6 / 18.8°), but the legs worse on six of the eight (demo
-        # scene shanks 5.2 / 2.5 / 7.0 -> 13.5 / 6.4 / 11.5°; bench-recordings legs pooled 6.1 / 6.5
-        # / 9.2 / 8.1 / 13.1 -> 14.1 / 7.7 / 15.5 / 6.5 / 8.0°): on the one looked at, the legs
-        # came out exchanged whole for 160 frames, longer than poolcap.sides mends (120). At 0.3
-        # one recording lost both arms (107°). It wants long leg swaps mended first.
+        # Re-analysed recordings, the arms better on all eight (near upper arm on the demo scene 16.6
+        # / 15.8 / 13.4 -> 11.6 / 8.7 / 6.0°; five bench-recordings, arms pooled 20.7 / 18.2 / 18.0 /
+        # 22.4 / 21.7 -> 13.0 / 8.2 / 16.1 / 15.6 / 18.8°), but the legs worse on six of the eight
+        # (demo scene shanks 5.2 / 2.5 / 7.0 -> 13.5 / 6.4 / 11.5°; bench-recordings legs pooled 6.1 /
+        # 6.5 / 9.2 / 8.1 / 13.1 -> 14.1 / 7.7 / 15.5 / 6.5 / 8.0°): on the one looked at, the legs
+        # came out exchanged whole for 160 frames, longer than poolcap.sides mends (120). At 0.3 one
+        # recording lost both arms (107°). It wants long leg swaps mended first.
         r1, t1 = self.history[-1]
         if len(self.history) < 2:
             return r1.copy(), t1.copy(), np.zeros_like(t1)
