@@ -10,8 +10,8 @@ say how much worse the others are. A recording takes about two minutes (its capt
 time: about a minute each here).
 
 To judge a change to the tracker on recordings, compare it on the same ones: the recordings
-differ from run to run (the daemon's background model, the timing), and on one scene the arms'
-RMSE read 10-70° in different recordings. ``--again PARAMS.toml`` re-analyses the recordings the
+differ from run to run (the daemon's background model, the timing): three recordings of seed 2's
+scene read 10, 18 and about 47° for the arms' pooled RMSE. ``--again PARAMS.toml`` re-analyses the recordings the
 last run left (model, register, sides, fill) with the demo's parameters plus those in PARAMS.toml (say
 ``[register]`` and a tracker setting), into a copy of each session, and prints the same tables.
 
