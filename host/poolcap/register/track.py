@@ -264,7 +264,8 @@ class Tracker:
         # (demo scene shanks 5.2 / 2.5 / 7.0 -> 13.5 / 6.4 / 11.5°; bench-recordings legs pooled 6.1 /
         # 6.5 / 9.2 / 8.1 / 13.1 -> 14.1 / 7.7 / 15.5 / 6.5 / 8.0°): on the one looked at, the legs
         # came out exchanged whole for 160 frames, longer than poolcap.sides mends (120). At 0.3 one
-        # recording lost both arms (107°). It wants long leg swaps mended first.
+        # recording lost both arms (107°). Letting poolcap.sides mend crossings up to 2 s did not save
+        # the legs (13.5 / 7.7 / 15.0 / 6.5 / 8.8°), so why they suffer is still open.
         r1, t1 = self.history[-1]
         if len(self.history) < 2:
             return r1.copy(), t1.copy(), np.zeros_like(t1)
