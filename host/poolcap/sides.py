@@ -136,8 +136,23 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     return theta, crossed
 
 
+# An exchange of labels is evidence only where the exchanged labels continue both limbs' motion.
+# Where one limb is lost and jumps past the other's angle (an arm model turned half round, say),
+# angles on a line make keeping and exchanging cost nearly the same (|x - a| = |x - b| + |b - a|),
+# and the other limb's frame-to-frame noise decides: on a demo recording (seed 6) a near arm lost
+# for 50 frames jumped past the far arm, the labels were exchanged at 43° per segment from either
+# prediction (keep: 45°), and both arms were then labelled wrong from there to the recording's
+# start, 200 frames. That was identification's only exchange over the registrations of 13
+# recordings (make bench-recordings SEEDS="1 ... 13") and 29 rendered scenes (18 front crawl,
+# 9 butterfly, jog, sprint); with this rule there is none, and seed 6's arms read 76.7 -> 25.2°
+# pooled RMSE (the far arm 69 -> 7°), the other recordings unchanged. A limb turns a few degrees
+# a frame: a true exchange continues within that.
+CONTINUE_DEG = 20.0
+
+
 def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
-             velocity_weight: float = 1.0, margin_deg: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+             velocity_weight: float = 1.0, margin_deg: float = 2.0,
+             continue_deg: float = CONTINUE_DEG) -> tuple[np.ndarray, np.ndarray]:
     """Relabel right/left limbs for continuity.
 
     Parameters
@@ -147,6 +162,8 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
     key_index : the frame whose labelling is known (the model's key frame).
     velocity_weight : weight of the angular-velocity term against the angle term.
     margin_deg : a swap must beat keeping the labels by this much (per segment) to be made.
+    continue_deg : ... and the exchanged labels must continue both limbs within this, in the
+        mean over their segments (``CONTINUE_DEG``).
 
     Returns
     -------
@@ -174,7 +191,8 @@ def identify(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_ind
                     pred = cur + velocity_weight * vel
                     keep = b if state else a
                     swap = a if state else b
-                    if np.abs(swap - pred).sum() + margin_deg * len(R) < np.abs(keep - pred).sum():
+                    cost = np.abs(swap - pred).sum()
+                    if cost + margin_deg * len(R) < np.abs(keep - pred).sum() and cost <= continue_deg * len(idx):
                         state = not state
                 swapped[i, k] = state
         for i in np.nonzero(swapped[:, k])[0]:

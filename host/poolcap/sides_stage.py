@@ -7,7 +7,8 @@ the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have a
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
-:func:`poolcap.sides.untangle_crossings`), ``velocity_weight`` (1.0), ``margin_deg`` (2.0).
+:func:`poolcap.sides.untangle_crossings`), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
+both limbs within this per segment, see :data:`poolcap.sides.CONTINUE_DEG`).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
 continuity says so; ``swapped`` (F, limb pairs): whole limbs exchanged; ``crossed`` (F, limb pairs,
 levels): segments at that level of the limb exchanged), ``segment_angles.csv``.
@@ -24,7 +25,7 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import frame_rate, load_npz, save_npz, write_angles_csv
-    from .sides import identify, relabel, untangle_limbs
+    from .sides import CONTINUE_DEG, identify, relabel, untangle_limbs
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
     prof = body.profile(str(reg["profile"]))
@@ -44,7 +45,8 @@ def run(ctx) -> None:
     seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
     theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
                               velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
-                              margin_deg=float(ctx.params.get("margin_deg", 2.0)))
+                              margin_deg=float(ctx.params.get("margin_deg", 2.0)),
+                              continue_deg=float(ctx.params.get("continue_deg", CONTINUE_DEG)))
     follow(swapped)
     crossed = np.zeros(swapped.shape + (0,), bool)
     if ctx.params.get("crossings", True):

@@ -56,6 +56,29 @@ def test_unseen_frames_keep_the_labels_and_the_key_frame_anchors_them():
     assert np.allclose(fixed, truth)
 
 
+def test_a_lost_arm_that_jumps_past_the_other_does_not_exchange_the_labels():
+    # front crawl arms 150° apart, the far one measured with the registration's frame-to-frame
+    # noise; the near one lost for 30 frames, turned half round (past the far arm's angle), then
+    # found again. Keeping and exchanging the labels then cost nearly the same, and the far arm's
+    # noise tipped the thesis's rule into exchanging them for the rest of the recording.
+    prof = body.FRONT_CRAWL
+    t = np.arange(240) / 60.0
+    truth = np.zeros((240, 15))
+    for side, off in (("r", 0.0), ("l", 150.0)):
+        ua = -216 * t - off  # 36 strokes/min
+        truth[:, prof.index(f"upper_arm_{side}")] = ua
+        truth[:, prof.index(f"forearm_{side}")] = ua - 30
+        truth[:, prof.index(f"hand_{side}")] = ua - 40
+    R, L = limb_pairs(prof)[1]
+    est = truth + np.random.default_rng(0).normal(0, 1.5, truth.shape)
+    est[100:130, R] = truth[100:130, R] - 180
+    seen = np.ones_like(est, bool)
+    _, sw_thesis = identify(est, seen, prof, key_index=0, continue_deg=np.inf)
+    assert sw_thesis[130:, 1].all()  # the failure, without the rule
+    _, sw = identify(est, seen, prof, key_index=0)
+    assert not sw[:, 1].any()  # (the legs here are noise about one angle: not looked at)
+
+
 def test_thighs_that_bounced_off_each_other_are_crossed_back():
     from poolcap.sides import untangle_crossings
 
