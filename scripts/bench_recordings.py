@@ -83,13 +83,27 @@ def pooled(errors: dict[str, np.ndarray], group: tuple[str, ...]) -> float:
     return rmse(np.concatenate(parts)) if parts else float("nan")
 
 
+def _failed_stages(session: Path) -> list[tuple[str, str]]:
+    """The analysis stages that recorded an error (a kinematics stage that found no two cycles)."""
+    import json
+
+    out = []
+    for f in sorted((session / "analysis").glob("*/stage.json")):
+        err = json.loads(f.read_text()).get("error")
+        if err:
+            out.append((f.parent.name, err))
+    return out
+
+
 def main(seeds: list[int], extra: Path | None) -> int:
     results, coach = {}, {}
     for seed in seeds:
         session, truth = record(seed) if extra is None else again(seed, extra)
         results[seed] = dict(segment_errors(session, truth))
         coach[seed] = coach_numbers(session, truth)
-        print(f"[seed {seed}: {session.relative_to(ROOT)}]", flush=True)
+        failed = _failed_stages(session)
+        print(f"[seed {seed}: {session.relative_to(ROOT)}]" + "".join(f"\n  {name} did not succeed: {why}"
+                                                                      for name, why in failed), flush=True)
     names = list(results[seeds[0]])
     head = " ".join(f"{'seed ' + str(s):>14s}" for s in seeds)
     print(f"\nfilled segment angles against the truth, median / RMSE (degrees), per recording\n{'segment':12s} {head}")
@@ -113,8 +127,11 @@ def main(seeds: list[int], extra: Path | None) -> int:
     print("\nthe coach's numbers, measured / true")
     for key in coach[base]:
         print(f"  {key:16s}" + "".join(f"  seed {s}: {coach[s][key][0]:.2f} / {coach[s][key][1]:.2f}" for s in seeds))
-        summary[f"{key.rsplit('_', 1)[0]}_err_pct_worst"] = round(
-            max(abs(coach[s][key][0] / coach[s][key][1] - 1) for s in seeds) * 100, 1)
+        # a recording whose kinematics did not succeed counts as missing here (its line above
+        # names the reason), not as the worst
+        errs = [abs(coach[s][key][0] / coach[s][key][1] - 1) for s in seeds if np.isfinite(coach[s][key][0])]
+        summary[f"{key.rsplit('_', 1)[0]}_err_pct_worst"] = round(max(errs) * 100, 1) if errs else float("nan")
+    summary["coach_numbers_missing"] = sum(not np.isfinite(coach[s]["stroke_rate_cpm"][0]) for s in seeds)
     print("recordings: seeds=" + ",".join(map(str, seeds)) + " " + " ".join(f"{k}={v}" for k, v in summary.items()))
     return 0
 

@@ -45,9 +45,13 @@ def coach_numbers(session, truth_path) -> dict[str, tuple[float, float]]:
     arms = [truth["angles_deg"][here, names.index(a)] for a in ("upper_arm_r", "upper_arm_l")]
     rate_true = 60.0 / rotation_period(t[here], arms)
     speed_true = abs(np.polyfit(t[here], truth["root_uv"][here, 0], 1)[0]) / float(truth["px_per_m"])
-    summary = json.loads((Path(session) / "analysis" / "kinematics" / "stage.json").read_text())["summary"]
-    return {"mean_speed_mps": (summary["mean_speed_mps"], speed_true),
-            "stroke_rate_cpm": (summary["stroke_rate_cpm"], rate_true)}
+    stage = json.loads((Path(session) / "analysis" / "kinematics" / "stage.json").read_text())
+    # a kinematics stage that did not succeed has no summary: its numbers are missing (NaN), and
+    # the reason is in its stage.json, which the report shows
+    summary = stage.get("summary", {})
+    nan = float("nan")
+    return {"mean_speed_mps": (summary.get("mean_speed_mps", nan), speed_true),
+            "stroke_rate_cpm": (summary.get("stroke_rate_cpm", nan), rate_true)}
 
 
 def main(session: str, truth_path: str) -> int:

@@ -85,6 +85,21 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
     exchanged labels consistent); the bounces this rule mends lasted 26-28 frames on the rendered
     scenes, two crossings (66 frames) in the test.
 
+    Tried and left out (recordings' registrations from make bench-recordings, sides and fill
+    re-run both ways; thighs and shanks pooled RMSE, seeds 1-13 chosen on, 14-18 held out; no
+    change on 29 rendered scenes). The registration bounces often on recordings: 66 bounces over
+    13 recordings, 52 of them mended, 18 wrong exchanges, 14 missed; correct exchanged stretches
+    run to 230-333 frames (seeds 7, 9), so ``max_frames`` leaves them.
+
+    - Any length for a stretch closed by a second exchange (only one running to the recording's
+      start or end is limited): seeds 1-13 better on four (13.1 -> 9.6, 13.6 -> 4.3, 8.2 -> 7.7,
+      17.1 -> 16.4°), worse on four (9.2 -> 14.8, 8.1 -> 9.1, 7.1 -> 8.2, 4.9 -> 6.0°); held out
+      12.8 / 13.1 / 4.8 / 5.3 / 12.6 -> 4.9 / 7.8 / 4.8 / 5.3 / 13.2°. Of the 11 closed stretches
+      over 120 frames, 5 were exchanged by the registration and 6 were made by two wrong decisions.
+    - An exchange only where it continues the slopes twice as well as keeping (most wrong ones
+      were 0.55-0.8 of the keeping's misfit, most right ones under 0.4): seeds 1-13 mean 9.64 ->
+      9.27°, held out 9.72 -> 10.97°.
+
     Returns the relabelled angles and ``crossed`` (F, n_pairs) bool, where the segments at
     ``level`` were exchanged relative to ``theta``.
     """

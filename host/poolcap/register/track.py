@@ -265,7 +265,10 @@ class Tracker:
         # 6.5 / 9.2 / 8.1 / 13.1 -> 14.1 / 7.7 / 15.5 / 6.5 / 8.0°): on the one looked at, the legs
         # came out exchanged whole for 160 frames, longer than poolcap.sides mends (120). At 0.3 one
         # recording lost both arms (107°). Letting poolcap.sides mend crossings up to 2 s did not save
-        # the legs (13.5 / 7.7 / 15.0 / 6.5 / 8.8°), so why they suffer is still open.
+        # the legs (13.5 / 7.7 / 15.0 / 6.5 / 8.8°). Then on eight recordings no setting had been
+        # chosen on (make bench-recordings SEEDS="6 ... 13", ARGS="--again ..."), the arms were worse
+        # on six of them (7.6 / 18.7 / 23.7 / 23.0 / 18.9 / 17.2 -> 13.0 / 31.8 / 30.5 / 111 / 26.8 /
+        # 27.3°): the gains above were the recordings it was tuned on. Not a lead any more.
         r1, t1 = self.history[-1]
         if len(self.history) < 2:
             return r1.copy(), t1.copy(), np.zeros_like(t1)
