@@ -11,9 +11,12 @@ time: about a minute each here).
 
 To judge a change to the tracker on recordings, compare it on the same ones: the recordings
 differ from run to run (the daemon's background model, the timing): three recordings of seed 2's
-scene read 10, 18 and about 47° for the arms' pooled RMSE. ``--again PARAMS.toml`` re-analyses the recordings the
-last run left (model, register, sides, fill) with the demo's parameters plus those in PARAMS.toml (say
-``[register]`` and a tracker setting), into a copy of each session, and prints the same tables.
+scene read 10, 18 and about 47° for the arms' pooled RMSE. ``--again PARAMS.toml`` re-analyses the
+recordings the last run left (model, register, sides, fill; calib and kinematics for the coach's
+numbers) with the demo's parameters plus those in PARAMS.toml (say ``[register]`` and a tracker
+setting), into a copy of each session, and prints the same tables. Seeds 1-5 are the ones
+settings were chosen on; judge a change on others too (``SEEDS="6 7 ..."``): a stroke-rate prior
+for the arms that helped on all of 1-5 was worse on six of eight others.
 
 Usage: bench_recordings.py [--again PARAMS.toml] [SEED ...] (default seeds 1-5).
 """
@@ -66,9 +69,11 @@ def again(seed: int, extra: Path) -> tuple[Path, Path]:
     log = copy.parent / "analyze.log"
     with open(log, "w") as f:
         r = subprocess.run([str(ROOT / ".venv" / "bin" / "poolcap"), "analyze", str(copy), "--stages",
-                            "model,register,sides,fill", "--params", str(params)], cwd=ROOT, stdout=f,
+                            "model,register,sides,fill,calib,kinematics", "--params", str(params)], cwd=ROOT, stdout=f,
                            stderr=subprocess.STDOUT)
-    if r.returncode != 0:
+    # a later stage that did not succeed (kinematics finding no two cycles) is reported with the
+    # recording's numbers; without the filled angles there is nothing to compare
+    if r.returncode != 0 and not (copy / "analysis" / "fill" / "motion.npz").is_file():
         raise SystemExit(f"bench-recordings: re-analysing seed {seed} failed: see {log}")
     return copy, out / "scene.truth.npz"
 

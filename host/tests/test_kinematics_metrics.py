@@ -210,6 +210,10 @@ def test_rotation_period_leaves_out_the_gap_filled_frames():
     # passages that cover a fraction of the trial are not its cycles
     assert not cycles.consistent(np.array([2.0, 2.0 + T]), T, span_s=7.3)
     assert cycles.consistent(np.array([0.5, 0.5 + T, 0.5 + 2 * T, 0.5 + 3 * T]), T, span_s=7.3)
+    # one passage found in a trial of four periods (the arm lost for the rest) is not its cycles
+    # either: the phase over the trial gives them
+    assert not cycles.consistent(np.array([4.7]), T, span_s=7.3)
+    assert cycles.consistent(np.array([0.4]), T, span_s=2.0)  # a trial of one period holds no more
 
 
 def test_phase_locked_starts_follow_the_arm_and_ignore_a_lost_stretch():

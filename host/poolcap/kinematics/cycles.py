@@ -156,10 +156,16 @@ def consistent(starts: np.ndarray, period_s: float | None, *, span_s: float | No
     2 cycles of 2.0 s where the period is 1.72 s, a stroke rate of 30 instead of 35 cycles/min).
     With the trial's duration ``span_s``, the starts must also cover it: at most one whole cycle
     fewer than fit in it (the demo: 1 cycle found by its passages in a trial of 4.2 periods)."""
-    if period_s is None or len(starts) < 2:
+    if period_s is None:
         return True
     d = np.diff(np.asarray(starts, float))
     covered = span_s is None or len(d) >= np.floor(span_s / period_s) - 1
+    if len(starts) < 2:
+        # one passage (or none) is consistent with anything except a trial that holds more: on a
+        # recording whose near arm was lost for half the trial (it turned 451° where the far arm
+        # turned 1186°), one start in 3.3 periods ended the analysis ("fewer than two cycle
+        # starts") where the phase over the trial gives all of them
+        return bool(covered)
     return bool(covered and np.all(np.abs(d / period_s - 1.0) <= tolerance)
                 and abs(float(np.mean(d)) / period_s - 1.0) <= mean_tolerance)
 
