@@ -3,15 +3,17 @@
 Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchange shows as a
 jump), then the segments the registration made bounce off each other where they crossed, level by
 level: thighs, then shanks (:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell;
-the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes).
+the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes), then
+the stretches where a shank still goes with the other leg's thigh (:func:`poolcap.leg_pairing.pair_legs`:
+the kick's coordination, learnt around the key frame).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
-:func:`poolcap.sides.untangle_crossings`), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
+:func:`poolcap.sides.untangle_crossings`), ``pair_legs`` (true), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
 both limbs within this per segment, see :data:`poolcap.sides.CONTINUE_DEG`).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
 continuity says so; ``swapped`` (F, limb pairs): whole limbs exchanged; ``crossed`` (F, limb pairs,
-levels): segments at that level of the limb exchanged), ``segment_angles.csv``.
+levels): segments at that level of the limb exchanged, by either step), ``segment_angles.csv``.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import frame_rate, load_npz, save_npz, write_angles_csv
+    from .leg_pairing import pair_legs
     from .sides import CONTINUE_DEG, identify, relabel, untangle_limbs
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
@@ -54,6 +57,13 @@ def run(ctx) -> None:
                                         prof, key_index=key_frame,
                                         near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow,
                                         max_frames=max(1, int(round(float(ctx.params.get("crossing_max_s", 1.0)) * fps))))
+    if ctx.params.get("pair_legs", True):
+        # stretches where a shank went with the other leg's thigh, from the kick's coordination
+        theta, paired = pair_legs(theta, ~(out["above_water"] | out["occluded"]) & np.isfinite(theta), prof,
+                                  key_index=key_frame, fps=fps)
+        for level in range(paired.shape[2]):
+            follow(paired[:, :, level], level)
+        crossed = paired if crossed.shape[2] == 0 else crossed ^ paired[:, :, :crossed.shape[2]]
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed

@@ -69,6 +69,7 @@ def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
     from ..fill import MAX_END_HOLD_S, fill_angles, measured_at_key_frame, not_measured, outliers, time_unit_hz
+    from ..leg_pairing import pair_legs
     from ..sides import identify, relabel, untangle_limbs
 
     prof = body.profile(scene.profile)
@@ -82,6 +83,10 @@ def finish(reg, scene, k: int):
         flagged = relabel(flagged, crossed, prof, level=level)
 
     theta, _ = untangle_limbs(theta, lambda th: ~flagged, prof, key_index=k, follow=follow)
+    if PAIR_LEGS:
+        theta, paired = pair_legs(theta, ~flagged, prof, key_index=k, fps=scene.fps)
+        for level in range(paired.shape[2]):
+            follow(paired[:, :, level], level)
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     flagged = measured_at_key_frame(flagged, theta, k)
@@ -90,6 +95,7 @@ def finish(reg, scene, k: int):
 
 
 OUTLIERS = True  # as the fill stage does by default
+PAIR_LEGS = True  # as the sides stage does by default
 
 
 
