@@ -64,10 +64,19 @@ def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_in
     thighs, shanks = (R[0], L[0]), (R[1], L[1])
     driver = max(thighs, key=lambda i: int(np.count_nonzero(seen[:, i])))
     span = max(5, int(round(0.075 * fps)) | 1)  # a few frames of smoothing for the angular velocity
-    if F <= span or not np.isfinite(theta[:, list(thighs + shanks)]).all():
+    cols = list(thighs + shanks)
+    finite = np.isfinite(theta[:, cols])
+    if F <= span or np.count_nonzero(finite[:, cols.index(driver)]) < 2:
         return theta, out
-    x = savgol_filter(theta[:, driver], span, 2)
-    dx = savgol_filter(theta[:, driver], span, 2, deriv=1)
+    # frames without an angle (left out by the registration) count as not seen; the thigh is
+    # interpolated across them only to keep the smoothing filter going
+    seen = seen.copy()
+    seen[:, cols] &= finite
+    frames = np.arange(F)
+    good = finite[:, cols.index(driver)]
+    drv = np.interp(frames, frames[good], theta[good, driver])
+    x = savgol_filter(drv, span, 2)
+    dx = savgol_filter(drv, span, 2, deriv=1)
     A = np.c_[np.ones(F), x, dx]
     near = np.abs(np.arange(F) - key_index) <= reference_s * fps
     pred = []
@@ -86,8 +95,8 @@ def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_in
     ok = (seen[:, shanks[0]] & seen[:, shanks[1]] & seen[:, driver]).astype(float)
     w = np.ones(max(3, int(round(window_s * fps))))
     n = np.convolve(ok, w, "same")
-    K = np.convolve(keep * ok, w, "same") / np.maximum(n, 1e-9)
-    E = np.convolve(swap * ok, w, "same") / np.maximum(n, 1e-9)
+    K = np.convolve(np.where(ok > 0, keep, 0.0), w, "same") / np.maximum(n, 1e-9)
+    E = np.convolve(np.where(ok > 0, swap, 0.0), w, "same") / np.maximum(n, 1e-9)
     enough = n >= 0.5 * len(w)
     r2 = ratio * ratio
     verdict = np.where(enough & (E < r2 * K), 1, np.where(enough & (K < r2 * E), 0, -1))
@@ -138,7 +147,9 @@ def _slip(theta, seen, t, pair, end, reach, window: int = 10, gap: int = 2):
     r, l_ = pair
     diff = np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0)
     win = np.arange(max(0, end - reach), min(F, end + reach + 1))
-    j = int(win[np.argmin(diff[win])])
+    if not np.isfinite(diff[win]).any():
+        return end, 0.0
+    j = int(win[np.nanargmin(diff[win])])
     lo = slice(max(0, j - gap - window), max(0, j - gap))
     hi = slice(min(F, j + gap + 1), min(F, j + gap + 1 + window))
     if lo.stop - lo.start < 4 or hi.stop - hi.start < 4:

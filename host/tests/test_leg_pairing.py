@@ -46,6 +46,15 @@ def test_shanks_exchanged_for_longer_than_the_crossing_test_mends_are_put_back()
     assert np.percentile(np.abs(fixed[:, [R[1], L[1]]] - truth[:, [R[1], L[1]]]), 95) < 2.0
 
 
+def test_frames_without_angles_are_not_seen_and_the_rest_is_still_put_back():
+    prof, truth, est = kicking_legs(seed=4)
+    bad, a, b = slipped(prof, truth, est, 1, 150, 420)
+    bad[300:310] = np.nan  # frames the registration left out
+    fixed, ex = pair_legs(bad, np.ones_like(bad, bool), prof, key_index=0, fps=120.0)
+    assert ex[a + 5:b - 5, 0, 1].all() and not ex[:a - 5].any() and not ex[b + 5:].any()
+    assert np.isnan(fixed[300:310]).all()
+
+
 def test_thighs_exchanged_alone_are_put_back_at_the_thighs():
     prof, truth, est = kicking_legs(seed=1)
     bad, a, b = slipped(prof, truth, est, 0, 100, 380)
