@@ -72,7 +72,9 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # 10.0 / 9.3 -> 8.4 / 11.5°; five more (make bench-recordings, --again), thighs and shanks pooled:
 # 6.1 / 6.5 / 9.2 / 8.1 / 13.1 -> 6.8 / 5.7 / 13.3 / 8.1 / 6.8°. Exchanging the shanks too chose
 # crossed shanks where the feet were lost in the splash. On the sprint the one exchange swapped the
-# legs whole (hip 1.91 -> 2.03°).
+# legs whole (hip 1.91 -> 2.03°). Again with poolcap.leg_pairing in the sides stage, 18 recordings
+# (make bench-recordings SEEDS="1 ... 18" ARGS="--again ..."): legs better on six (18.1 -> 11.4°
+# the most), worse on ten (5.3 -> 14.2, 12.0 -> 18.0°).
 
 
 @dataclass
