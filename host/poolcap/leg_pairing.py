@@ -94,6 +94,8 @@ def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_in
     swap = (b - pred[0]) ** 2 + (a - pred[1]) ** 2
     ok = (seen[:, shanks[0]] & seen[:, shanks[1]] & seen[:, driver]).astype(float)
     w = np.ones(max(3, int(round(window_s * fps))))
+    if len(w) > F:
+        return theta, out  # shorter than one window: nothing to compare over
     n = np.convolve(ok, w, "same")
     K = np.convolve(np.where(ok > 0, keep, 0.0), w, "same") / np.maximum(n, 1e-9)
     E = np.convolve(np.where(ok > 0, swap, 0.0), w, "same") / np.maximum(n, 1e-9)

@@ -75,3 +75,6 @@ def test_legs_in_place_and_legs_without_a_kick_to_learn_are_left_alone():
     fixed, ex = pair_legs(est, np.ones_like(est, bool), prof, key_index=240, fps=120.0)
     assert not ex.any()
     assert pair_legs(est, np.ones((len(est), 9), bool), body.BUTTERFLY, key_index=0, fps=120.0)[1].size == 0
+    # a session shorter than one comparison window (the bench's 12 PSO frames) comes back as it is
+    short, ex = pair_legs(est[:12], np.ones((12, 15), bool), prof, key_index=0, fps=120.0)
+    assert ex.shape == (12, 2, 2) and not ex.any() and np.array_equal(short, est[:12])
