@@ -5,20 +5,14 @@ import numpy as np
 from poolcap import body
 from poolcap.leg_pairing import pair_legs
 from poolcap.sides import limb_pairs
+from test_sides import crossing_legs
 
 
 def kicking_legs(n=480, noise=0.5, seed=0):
-    """A flutter kick at 1.8 Hz, 120 fps, the legs half a cycle apart; the shank lags its thigh."""
-    prof = body.FRONT_CRAWL
-    t = np.arange(n) / 120.0
-    th = np.zeros((n, 15))
-    for side, off in (("r", 0.0), ("l", np.pi)):
-        x = 2 * np.pi * 1.8 * t + off
-        th[:, prof.index(f"thigh_{side}")] = 183 + 12 * np.sin(x)
-        th[:, prof.index(f"shank_{side}")] = 170 + 22 * np.sin(x - 1.2)
-        th[:, prof.index(f"foot_{side}")] = 165 + 10 * np.sin(x - 2.4)
-    est = th + np.random.default_rng(seed).normal(0, noise, th.shape)
-    return prof, th, est
+    """A flutter kick at 1.8 Hz, 120 fps, the legs half a cycle apart, the shank lagging its
+    thigh (``test_sides.crossing_legs``), measured with the registration's jitter."""
+    prof, th = crossing_legs(n)
+    return prof, th, th + np.random.default_rng(seed).normal(0, noise, th.shape)
 
 
 def slipped(prof, truth, est, level, a_near, b_near):
