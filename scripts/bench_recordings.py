@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from demo_accuracy import coach_numbers, segment_errors
+from demo_accuracy import coach_numbers, exchanged_stretches, segment_errors
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "bench-recordings"
@@ -101,11 +101,12 @@ def _failed_stages(session: Path) -> list[tuple[str, str]]:
 
 
 def main(seeds: list[int], extra: Path | None) -> int:
-    results, coach = {}, {}
+    results, coach, swaps = {}, {}, {}
     for seed in seeds:
         session, truth = record(seed) if extra is None else again(seed, extra)
         results[seed] = dict(segment_errors(session, truth))
         coach[seed] = coach_numbers(session, truth)
+        swaps[seed] = exchanged_stretches(session, truth)
         failed = _failed_stages(session)
         print(f"[seed {seed}: {session.relative_to(ROOT)}]" + "".join(f"\n  {name} did not succeed: {why}"
                                                                       for name, why in failed), flush=True)
@@ -118,6 +119,10 @@ def main(seeds: list[int], extra: Path | None) -> int:
             d = results[s].get(name, np.array([]))
             cells.append(f"{np.median(d):6.1f} / {rmse(d):5.1f}" if len(d) else f"{'-':>14s}")
         print(f"{name:12s} " + " ".join(f"{c:>14s}" for c in cells))
+    print("\nright and left exchanged against the truth (frames; stretches of 10 or more)")
+    for s in seeds:
+        parts = [f"{seg} " + ",".join(f"{a}-{b}" for a, b in runs) for seg, runs in swaps[s].items() if runs]
+        print(f"  seed {s}: " + ("; ".join(parts) if parts else "none"))
     base, rest = seeds[0], seeds[1:]
     summary = {}
     print(f"\npooled RMSE (degrees) and ratio to seed {base}'s")

@@ -31,6 +31,50 @@ def segment_errors(session, truth_path) -> list[tuple[str, np.ndarray]]:
             for i, name in enumerate(motion["segment_names"])]
 
 
+def exchanged_runs(est_r, est_l, true_r, true_l, *, min_frames: int = 10, apart_deg: float = 10.0) -> list[tuple[int, int]]:
+    """Stretches (first, last + 1) where one pair's estimated angles match the truth better with
+    the labels exchanged, by more than ``apart_deg`` over both. Frames where the true angles are
+    within ``apart_deg`` of each other (or unknown) cannot tell and do not end a stretch; a
+    stretch of fewer than ``min_frames`` is left out."""
+    own = np.abs(angle_diff(est_r, true_r)) + np.abs(angle_diff(est_l, true_l))
+    other = np.abs(angle_diff(est_r, true_l)) + np.abs(angle_diff(est_l, true_r))
+    tells = np.abs(angle_diff(true_r, true_l)) > apart_deg
+    tells &= np.isfinite(own) & np.isfinite(other)
+    exchanged = tells & (other + apart_deg < own)
+    runs, i, n = [], 0, len(own)
+    while i < n:
+        if not exchanged[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and (exchanged[j] or not tells[j]):
+            j += 1
+        while j > i and not exchanged[j - 1]:  # an untellable tail is not part of it
+            j -= 1
+        if j - i >= min_frames:
+            runs.append((i, j))
+        i = j
+    return runs
+
+
+def exchanged_stretches(session, truth_path, *, min_frames: int = 10) -> dict[str, list[tuple[int, int]]]:
+    """Per paired segment (``thigh``, ``upper_arm``, ...), the frames of the session where the
+    filled angles have right and left exchanged against the truth (:func:`exchanged_runs`): the
+    lost labels behind a large RMSE, which a median hides."""
+    motion = np.load(Path(session) / "analysis" / "fill" / "motion.npz")
+    truth = synth_truth.load(truth_path)
+    names = [str(n) for n in motion["segment_names"]]
+    at = np.clip(np.searchsorted(truth.sequence, motion["sequence"]), 0, len(truth.sequence) - 1)
+    true = np.where(truth.in_frame[at], truth.angles_deg[at], np.nan)
+    out = {}
+    for name in names:
+        if name.endswith("_r") and name[:-2] + "_l" in names:
+            r, l_ = names.index(name), names.index(name[:-2] + "_l")
+            out[name[:-2]] = exchanged_runs(motion["theta_deg"][:, r], motion["theta_deg"][:, l_], true[:, r],
+                                            true[:, l_], min_frames=min_frames)
+    return out
+
+
 def coach_numbers(session, truth_path) -> dict[str, tuple[float, float]]:
     """What a coach reads first, as the kinematics stage measured it and as the scene's truth has
     it: mean speed (m/s, the root's drift) and stroke rate (cycles/min, the arms' period)."""

@@ -16,13 +16,18 @@ angle, so the level whose segments were together where the pairing changed is re
 that frame. No level is relabelled where the relation does not hold near the key frame
 (``min_r2``: no kick to learn) or the test cannot decide (``ratio``).
 
+The feet are then paired with the shanks the same way, each foot on its own side's shank (both
+shanks are seen), and only the feet relabelled.
+
 Measured (make bench-recordings SEEDS="1 ... 18" ARGS="--again ..." against the same recordings
 without it; thighs and shanks pooled RMSE): better on five recordings (9.2 -> 7.9, 13.1 -> 12.2,
 8.2 -> 4.4, 18.1 -> 11.7, 12.6 -> 12.0°), worse on one (17.1 -> 18.1°), the other twelve the
 same; nothing changed on the bench's 29 rendered scenes. Legs exchanged whole (thigh and shank
 together; seeds 7, 9, 14, 15) pair correctly with each other and are not seen by this test: the
 legs' largest error left. Where the undecided frames before the first mispaired window were
-counted as mispaired (a leg lost at the image's edge), one recording read 18.1 -> 23.1°.
+counted as mispaired (a leg lost at the image's edge), one recording read 18.1 -> 23.1°. The
+feet (a throw-away replay of sides and fill on the same registrations): seed 10 23.0 -> 12.0°,
+seed 13 20.6 -> 18.0°, the other sixteen the same.
 """
 
 from __future__ import annotations
@@ -37,68 +42,112 @@ from .runs import true_runs
 def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int, fps: float,
               reference_s: float = 0.5, window_s: float = 0.25, ratio: float = 0.5, min_r2: float = 0.5,
               search_s: float = 0.15, min_run_s: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """Relabel thighs or shanks where a shank is paired with the other leg's thigh.
+    """Relabel thighs or shanks where a shank is paired with the other leg's thigh, then the feet
+    where a foot is paired with the other leg's shank.
 
-    ``seen`` (F, S): the frames each segment was measured in. The relation (shank on the better
-    seen thigh's angle and angular velocity) is fitted over ``reference_s`` either side of the key
-    frame; over ``window_s`` windows the misfit with the labels kept and with the shanks exchanged
-    are compared, and one must be under ``ratio`` of the other (RMS) to decide. A mispaired
-    stretch of at least ``min_run_s`` is relabelled at the level (thighs or shanks) whose two
-    angles came closest within ``search_s`` of its ends.
+    ``seen`` (F, S): the frames each segment was measured in. The relation (child on the better
+    seen parent's angle and angular velocity) is fitted over ``reference_s`` either side of the
+    key frame; over ``window_s`` windows the misfit with the labels kept and with the children
+    exchanged are compared, and one must be under ``ratio`` of the other (RMS) to decide. A
+    mispaired stretch of at least ``min_run_s`` is relabelled at the level (thighs or shanks; for
+    the feet, the feet) whose exchange within ``search_s`` of its ends continues both slopes.
 
-    Returns the angles and ``exchanged`` (F, limb pairs, 2) bool, as :func:`.sides.untangle_limbs`
-    gives ``crossed``: where the legs' thighs (level 0) or shanks (1) were exchanged. Profiles
-    without two legs of two segments come back unchanged.
+    Returns the angles and ``exchanged`` (F, limb pairs, 3) bool, as :func:`.sides.untangle_limbs`
+    gives ``crossed``: where the legs' thighs (level 0), shanks (1) or feet (2) were exchanged.
+    Profiles without two legs of two segments come back unchanged.
     """
     from .sides import limb_pairs
 
     theta = np.array(theta, float)
     F = len(theta)
     pairs = limb_pairs(prof)
-    out = np.zeros((F, len(pairs), 2), bool)
-    exchanged = np.zeros((F, 2), bool)
+    out = np.zeros((F, len(pairs), 3), bool)
     legs = [p for p, (R, L) in enumerate(pairs) if prof.names[R[0]].startswith("thigh") and len(R) >= 2]
     if not legs or F < 10:
         return theta, out
     R, L = pairs[legs[0]]
-    thighs, shanks = (R[0], L[0]), (R[1], L[1])
-    driver = max(thighs, key=lambda i: int(np.count_nonzero(seen[:, i])))
-    span = max(5, int(round(0.075 * fps)) | 1)  # a few frames of smoothing for the angular velocity
-    cols = list(thighs + shanks)
-    finite = np.isfinite(theta[:, cols])
-    if F <= span or np.count_nonzero(finite[:, cols.index(driver)]) < 2:
-        return theta, out
-    # frames without an angle (left out by the registration) count as not seen; the thigh is
-    # interpolated across them only to keep the smoothing filter going
+    levels = [(R[i], L[i]) for i in range(min(len(R), len(L), 3))]
     seen = seen.copy()
-    seen[:, cols] &= finite
-    frames = np.arange(F)
-    good = finite[:, cols.index(driver)]
-    drv = np.interp(frames, frames[good], theta[good, driver])
-    x = savgol_filter(drv, span, 2)
-    dx = savgol_filter(drv, span, 2, deriv=1)
-    A = np.c_[np.ones(F), x, dx]
-    near = np.abs(np.arange(F) - key_index) <= reference_s * fps
-    pred = []
-    for s in shanks:
-        m = near & seen[:, s] & seen[:, driver]
-        if np.count_nonzero(m) < max(10, 0.5 * np.count_nonzero(near)):
-            return theta, out
-        coef = np.linalg.lstsq(A[m], theta[m, s], rcond=None)[0]
-        resid = theta[m, s] - A[m] @ coef
-        if 1.0 - resid.var() / max(theta[m, s].var(), 1e-9) < min_r2:
-            return theta, out  # no coordination to lean on near the key frame
-        pred.append(A @ coef)
-    a, b = theta[:, shanks[0]], theta[:, shanks[1]]
-    keep = (a - pred[0]) ** 2 + (b - pred[1]) ** 2
-    swap = (b - pred[0]) ** 2 + (a - pred[1]) ** 2
-    ok = (seen[:, shanks[0]] & seen[:, shanks[1]] & seen[:, driver]).astype(float)
+    seen[:, R + L] &= np.isfinite(theta[:, R + L])  # frames without an angle are not seen
+    reach = int(round(search_s * fps))
+    t = np.arange(F, dtype=float)
+    exchanged = np.zeros((F, 3), bool)
+    fit = dict(key_index=key_index, fps=fps, reference_s=reference_s, window_s=window_s, ratio=ratio, min_r2=min_r2)
+    for child in range(1, len(levels)):
+        mispaired = _mispaired(theta, seen, levels[child - 1], levels[child], own=child > 1, **fit)
+        if mispaired is None:
+            if child == 1:
+                return theta, out  # no kick to learn near the key frame: nothing below either
+            continue
+        # shanks: the thighs or the shanks slipped; feet: the shanks are settled by now
+        candidates = (0, 1) if child == 1 else (child,)
+        for lo, hi in true_runs(mispaired):
+            if hi - lo < min_run_s * fps:
+                continue
+            best = None
+            for level in candidates:
+                gain, ends = 0.0, []
+                for end in (lo, hi):
+                    if end in (0, F):
+                        ends.append(end)
+                        continue
+                    j, g = _slip(theta, seen, t, levels[level], end, reach)
+                    gain += g
+                    ends.append(j)
+                if best is None or gain > best[0]:
+                    best = (gain, level, ends)
+            gain, level, (s0, s1) = best
+            if gain <= 0.0 and len(candidates) > 1:
+                continue  # neither level slipped where the pairing changed: left as it is
+            # (the feet have no level to choose; their slopes in the splash do not confirm a
+            # slip: required, it left seed 10's feet exchanged for 230 frames, 23.0 vs 12.0°)
+            exchanged[s0:s1, level] ^= True
+            r, l_ = levels[level]
+            theta[s0:s1, r], theta[s0:s1, l_] = theta[s0:s1, l_].copy(), theta[s0:s1, r].copy()
+            seen[s0:s1, r], seen[s0:s1, l_] = seen[s0:s1, l_].copy(), seen[s0:s1, r].copy()
+    out[:, legs[0], :] = exchanged
+    return theta, out
+
+
+def _mispaired(theta, seen, parents, children, *, own, key_index, fps, reference_s, window_s, ratio, min_r2):
+    """Frames where the ``children`` (right, left) go with the other side's parent, by the
+    relation learnt near the key frame; None where there is none to learn. ``own``: each child
+    from its own side's parent (both parents seen: the shanks for the feet), else both from the
+    better seen one (the far thigh is mostly behind the near one)."""
+    F = len(theta)
+    better = max(parents, key=lambda i: int(np.count_nonzero(seen[:, i])))
+    drivers = parents if own else (better, better)
+    span = max(5, int(round(0.075 * fps)) | 1)  # a few frames of smoothing for the angular velocity
     w = np.ones(max(3, int(round(window_s * fps))))
-    if len(w) > F:
-        return theta, out  # shorter than one window: nothing to compare over
+    if F <= span or len(w) > F:
+        return None  # shorter than one window: nothing to compare over
+    frames = np.arange(F)
+    near = np.abs(frames - key_index) <= reference_s * fps
+    pred, good_all = [], np.ones(F, bool)
+    for c, d in zip(children, drivers):
+        good = seen[:, d] & np.isfinite(theta[:, d])
+        if np.count_nonzero(good) < 2:
+            return None
+        good_all &= good
+        # the parent is interpolated across frames without an angle only to keep the filter going
+        drv = np.interp(frames, frames[good], theta[good, d])
+        A = np.c_[np.ones(F), savgol_filter(drv, span, 2), savgol_filter(drv, span, 2, deriv=1)]
+        m = near & seen[:, c] & good
+        if np.count_nonzero(m) < max(10, 0.5 * np.count_nonzero(near)):
+            return None
+        coef = np.linalg.lstsq(A[m], theta[m, c], rcond=None)[0]
+        resid = theta[m, c] - A[m] @ coef
+        if 1.0 - resid.var() / max(theta[m, c].var(), 1e-9) < min_r2:
+            return None  # no coordination to lean on near the key frame
+        pred.append(A @ coef)
+    good = good_all
+    a, b = theta[:, children[0]], theta[:, children[1]]
+    ok = (seen[:, children[0]] & seen[:, children[1]] & good).astype(float)
+    keep = np.where(ok > 0, (a - pred[0]) ** 2 + (b - pred[1]) ** 2, 0.0)
+    swap = np.where(ok > 0, (b - pred[0]) ** 2 + (a - pred[1]) ** 2, 0.0)
     n = np.convolve(ok, w, "same")
-    K = np.convolve(np.where(ok > 0, keep, 0.0), w, "same") / np.maximum(n, 1e-9)
-    E = np.convolve(np.where(ok > 0, swap, 0.0), w, "same") / np.maximum(n, 1e-9)
+    K = np.convolve(keep, w, "same") / np.maximum(n, 1e-9)
+    E = np.convolve(swap, w, "same") / np.maximum(n, 1e-9)
     enough = n >= 0.5 * len(w)
     r2 = ratio * ratio
     verdict = np.where(enough & (E < r2 * K), 1, np.where(enough & (K < r2 * E), 0, -1))
@@ -108,35 +157,10 @@ def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_in
     # neither paired nor mispaired) stay as registered
     mispaired = verdict == 1
     decided = np.nonzero(verdict >= 0)[0]
-    for a, b in zip(decided[:-1], decided[1:]):
-        if b > a + 1 and verdict[a] == 1 and verdict[b] == 1:
-            mispaired[a:b] = True
-    reach = int(round(search_s * fps))
-    t = np.arange(F, dtype=float)
-    for lo, hi in true_runs(mispaired):
-        if hi - lo < min_run_s * fps:
-            continue
-        best = None
-        for level, pair in enumerate((thighs, shanks)):
-            gain, ends = 0.0, []
-            for end in (lo, hi):
-                if end in (0, F):
-                    ends.append(end)
-                    continue
-                j, g = _slip(theta, seen, t, pair, end, reach)
-                gain += g
-                ends.append(j)
-            if best is None or gain > best[0]:
-                best = (gain, level, ends)
-        gain, level, (s0, s1) = best
-        if gain <= 0.0:
-            continue  # neither level slipped where the pairing changed: left as it is
-        exchanged[s0:s1, level] ^= True
-    for level, (r, l_) in enumerate((thighs, shanks)):
-        rows = np.nonzero(exchanged[:, level])[0]
-        theta[rows, r], theta[rows, l_] = theta[rows, l_].copy(), theta[rows, r].copy()
-    out[:, legs[0], :] = exchanged
-    return theta, out
+    for x, y in zip(decided[:-1], decided[1:]):
+        if y > x + 1 and verdict[x] == 1 and verdict[y] == 1:
+            mispaired[x:y] = True
+    return mispaired
 
 
 def _slip(theta, seen, t, pair, end, reach, window: int = 10, gap: int = 2):

@@ -4,8 +4,8 @@ Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchang
 jump), then the segments the registration made bounce off each other where they crossed, level by
 level: thighs, then shanks (:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell;
 the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes), then
-the stretches where a shank still goes with the other leg's thigh (:func:`poolcap.leg_pairing.pair_legs`:
-the kick's coordination, learnt around the key frame).
+the stretches where a shank still goes with the other leg's thigh, or a foot with the other leg's
+shank (:func:`poolcap.leg_pairing.pair_legs`: the kick's coordination, learnt around the key frame).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
@@ -58,12 +58,16 @@ def run(ctx) -> None:
                                         near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow,
                                         max_frames=max(1, int(round(float(ctx.params.get("crossing_max_s", 1.0)) * fps))))
     if ctx.params.get("pair_legs", True):
-        # stretches where a shank went with the other leg's thigh, from the kick's coordination
+        # stretches where a shank went with the other leg's thigh, or a foot with the other
+        # leg's shank, from the kick's coordination
         theta, paired = pair_legs(theta, ~(out["above_water"] | out["occluded"]) & np.isfinite(theta), prof,
                                   key_index=key_frame, fps=fps)
         for level in range(paired.shape[2]):
             follow(paired[:, :, level], level)
-        crossed = paired if crossed.shape[2] == 0 else crossed ^ paired[:, :, :crossed.shape[2]]
+        both = np.zeros(paired.shape[:2] + (max(crossed.shape[2], paired.shape[2]),), bool)
+        both[:, :, :crossed.shape[2]] = crossed
+        both[:, :, :paired.shape[2]] ^= paired
+        crossed = both
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed

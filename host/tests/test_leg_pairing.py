@@ -49,6 +49,15 @@ def test_frames_without_angles_are_not_seen_and_the_rest_is_still_put_back():
     assert np.isnan(fixed[300:310]).all()
 
 
+def test_feet_on_the_other_legs_shanks_are_put_back():
+    prof, truth, est = kicking_legs(seed=5)
+    bad, a, b = slipped(prof, truth, est, 2, 150, 420)
+    fixed, ex = pair_legs(bad, np.ones_like(bad, bool), prof, key_index=0, fps=120.0)
+    assert ex[a + 5:b - 5, 0, 2].all() and not ex[:, 0, :2].any()
+    R, L = limb_pairs(prof)[0]
+    assert np.percentile(np.abs(fixed[:, [R[2], L[2]]] - truth[:, [R[2], L[2]]]), 95) < 2.0
+
+
 def test_thighs_exchanged_alone_are_put_back_at_the_thighs():
     prof, truth, est = kicking_legs(seed=1)
     bad, a, b = slipped(prof, truth, est, 0, 100, 380)
@@ -71,4 +80,4 @@ def test_legs_in_place_and_legs_without_a_kick_to_learn_are_left_alone():
     assert pair_legs(est, np.ones((len(est), 9), bool), body.BUTTERFLY, key_index=0, fps=120.0)[1].size == 0
     # a session shorter than one comparison window (the bench's 12 PSO frames) comes back as it is
     short, ex = pair_legs(est[:12], np.ones((12, 15), bool), prof, key_index=0, fps=120.0)
-    assert ex.shape == (12, 2, 2) and not ex.any() and np.array_equal(short, est[:12])
+    assert ex.shape == (12, 2, 3) and not ex.any() and np.array_equal(short, est[:12])
