@@ -11,9 +11,9 @@ half a cycle away from that. The relation is learnt around the key frame, where 
 given, and tested over windows of the whole recording.
 
 Where the test says the shanks are paired with the wrong thigh, one level slipped: the thighs or
-the shanks. The registration can only slip where that level's two segments are at the same
-angle, so the level whose segments were together where the pairing changed is relabelled, from
-that frame. No level is relabelled where the relation does not hold near the key frame
+the shanks. The registration can only slip where that level's two segments meet, and a slip
+there is a bounce (each turns back the way it came), so the level whose exchange, where its two
+segments met nearest the pairing's change, continues both slopes better is relabelled. No level is relabelled where the relation does not hold near the key frame
 (``min_r2``: no kick to learn) or the test cannot decide (``ratio``).
 
 The feet are then paired with the shanks the same way, each foot on its own side's shank (both
@@ -26,8 +26,8 @@ same; nothing changed on the bench's 29 rendered scenes. Legs exchanged whole (t
 together; seeds 7, 9, 14, 15) pair correctly with each other and are not seen by this test: the
 legs' largest error left. Where the undecided frames before the first mispaired window were
 counted as mispaired (a leg lost at the image's edge), one recording read 18.1 -> 23.1°. The
-feet (a throw-away replay of sides and fill on the same registrations): seed 10 23.0 -> 12.0°,
-seed 13 20.6 -> 18.0°, the other sixteen the same.
+feet (foot_r / foot_l RMSE, the same runs): seed 10 23.6 / 22.1 -> 15.0 / 6.8°, seed 13 14.5 /
+25.4 -> 10.5 / 23.3°, the other sixteen the same.
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def pair_legs(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_in
             if gain <= 0.0 and len(candidates) > 1:
                 continue  # neither level slipped where the pairing changed: left as it is
             # (the feet have no level to choose; their slopes in the splash do not confirm a
-            # slip: required, it left seed 10's feet exchanged for 230 frames, 23.0 vs 12.0°)
+            # slip: required, it left seed 10's feet exchanged for 230 frames)
             exchanged[s0:s1, level] ^= True
             r, l_ = levels[level]
             theta[s0:s1, r], theta[s0:s1, l_] = theta[s0:s1, l_].copy(), theta[s0:s1, r].copy()
