@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from poolcap.register.evaluate import angle_diff
+from poolcap.runs import true_runs
 from poolcap.synth import truth as synth_truth
 
 
@@ -41,19 +42,11 @@ def exchanged_runs(est_r, est_l, true_r, true_l, *, min_frames: int = 10, apart_
     tells = np.abs(angle_diff(true_r, true_l)) > apart_deg
     tells &= np.isfinite(own) & np.isfinite(other)
     exchanged = tells & (other + apart_deg < own)
-    runs, i, n = [], 0, len(own)
-    while i < n:
-        if not exchanged[i]:
-            i += 1
-            continue
-        j = i
-        while j < n and (exchanged[j] or not tells[j]):
-            j += 1
-        while j > i and not exchanged[j - 1]:  # an untellable tail is not part of it
-            j -= 1
-        if j - i >= min_frames:
-            runs.append((i, j))
-        i = j
+    runs = []
+    for a, b in true_runs(exchanged | ~tells):  # frames that cannot tell bridge a stretch ...
+        hit = np.flatnonzero(exchanged[a:b])
+        if len(hit) and hit[-1] + 1 - hit[0] >= min_frames:  # ... but neither start nor end one
+            runs.append((a + int(hit[0]), a + int(hit[-1]) + 1))
     return runs
 
 

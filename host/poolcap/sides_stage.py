@@ -27,8 +27,7 @@ def run(ctx) -> None:
 
     from . import body
     from .register.outputs import frame_rate, load_npz, save_npz, write_angles_csv
-    from .leg_pairing import pair_legs
-    from .sides import CONTINUE_DEG, identify, relabel, untangle_limbs
+    from .sides import relabel
 
     reg = load_npz(ctx.input("register") / "registration.npz", "registration")
     prof = body.profile(str(reg["profile"]))
@@ -37,37 +36,16 @@ def run(ctx) -> None:
     per_segment += ("pinned",) if "pinned" in reg else ()  # registrations before it lack it
     key_frame = int(reg["key_index"])
 
-    def follow(exchanged, level=None):
+    def follow(exchanged, level):
         # every per-segment array follows its limb's new label (the fill stage recomputes the
         # joint positions from the angles)
         for name in per_segment:
             out[name] = relabel(out[name], exchanged, prof, level=level)
 
-    ts = reg["timestamp_ns"]
-    fps = frame_rate(ts, default=120.0)
-    seen = ~(reg["above_water"] | reg["occluded"]) & np.isfinite(reg["theta_deg"])
-    theta, swapped = identify(reg["theta_deg"], seen, prof, key_index=key_frame,
-                              velocity_weight=float(ctx.params.get("velocity_weight", 1.0)),
-                              margin_deg=float(ctx.params.get("margin_deg", 2.0)),
-                              continue_deg=float(ctx.params.get("continue_deg", CONTINUE_DEG)))
-    follow(swapped)
-    crossed = np.zeros(swapped.shape + (0,), bool)
-    if ctx.params.get("crossings", True):
-        theta, crossed = untangle_limbs(theta, lambda th: ~(out["above_water"] | out["occluded"]) & np.isfinite(th),
-                                        prof, key_index=key_frame,
-                                        near_deg=float(ctx.params.get("crossing_near_deg", 6.0)), follow=follow,
-                                        max_frames=max(1, int(round(float(ctx.params.get("crossing_max_s", 1.0)) * fps))))
-    if ctx.params.get("pair_legs", True):
-        # stretches where a shank went with the other leg's thigh, or a foot with the other
-        # leg's shank, from the kick's coordination
-        theta, paired = pair_legs(theta, ~(out["above_water"] | out["occluded"]) & np.isfinite(theta), prof,
-                                  key_index=key_frame, fps=fps)
-        for level in range(paired.shape[2]):
-            follow(paired[:, :, level], level)
-        both = np.zeros(paired.shape[:2] + (max(crossed.shape[2], paired.shape[2]),), bool)
-        both[:, :, :crossed.shape[2]] = crossed
-        both[:, :, :paired.shape[2]] ^= paired
-        crossed = both
+    fps = frame_rate(reg["timestamp_ns"], default=120.0)
+    theta, swapped, crossed = right_left(
+        reg["theta_deg"], lambda th: ~(out["above_water"] | out["occluded"]) & np.isfinite(th), prof,
+        key_index=key_frame, fps=fps, follow=follow, params=ctx.params)
     out["theta_deg"] = theta
     out["swapped"] = swapped
     out["crossed"] = crossed
@@ -75,3 +53,38 @@ def run(ctx) -> None:
     csv = write_angles_csv(ctx.out / "segment_angles.csv", list(reg["segment_names"]), reg["sequence"],
                            reg["timestamp_ns"], theta, {"above_water": out["above_water"], "occluded": out["occluded"]})
     ctx.record(params=ctx.params, outputs=[npz, csv], swaps=int(np.count_nonzero(np.diff(swapped.astype(int), axis=0))))
+
+
+def right_left(theta, seen_of, prof, *, key_index: int, fps: float, follow, params: dict):
+    """The whole right/left chain on registered angles: :func:`poolcap.sides.identify`, then
+    :func:`poolcap.sides.untangle_limbs`, then :func:`poolcap.leg_pairing.pair_legs`, with the
+    stage's ``params``. ``seen_of(theta)`` gives the frames each segment was measured in as the
+    labels stand; ``follow(exchanged, level)`` (level None: whole limbs) relabels the caller's
+    per-segment arrays after each step. Returns the angles, ``swapped`` and ``crossed``. The bench
+    (:func:`poolcap.register.bench.finish`) runs the same chain."""
+    import numpy as np
+
+    from .leg_pairing import pair_legs
+    from .sides import CONTINUE_DEG, identify, untangle_limbs
+
+    theta, swapped = identify(theta, seen_of(theta), prof, key_index=key_index,
+                              velocity_weight=float(params.get("velocity_weight", 1.0)),
+                              margin_deg=float(params.get("margin_deg", 2.0)),
+                              continue_deg=float(params.get("continue_deg", CONTINUE_DEG)))
+    follow(swapped, None)
+    crossed = np.zeros(swapped.shape + (0,), bool)
+    if params.get("crossings", True):
+        theta, crossed = untangle_limbs(theta, seen_of, prof, key_index=key_index,
+                                        near_deg=float(params.get("crossing_near_deg", 6.0)), follow=follow,
+                                        max_frames=max(1, int(round(float(params.get("crossing_max_s", 1.0)) * fps))))
+    if params.get("pair_legs", True):
+        # stretches where a shank went with the other leg's thigh, or a foot with the other
+        # leg's shank, from the kick's coordination
+        theta, paired = pair_legs(theta, seen_of(theta), prof, key_index=key_index, fps=fps)
+        for level in range(paired.shape[2]):
+            follow(paired[:, :, level], level)
+        both = np.zeros(paired.shape[:2] + (max(crossed.shape[2], paired.shape[2]),), bool)
+        both[:, :, :crossed.shape[2]] = crossed
+        both[:, :, :paired.shape[2]] ^= paired
+        crossed = both
+    return theta, swapped, crossed

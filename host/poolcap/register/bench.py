@@ -69,24 +69,19 @@ def finish(reg, scene, k: int):
     """Right/left identification and gap filling, as the sides and fill stages do."""
     from .. import body
     from ..fill import MAX_END_HOLD_S, fill_angles, measured_at_key_frame, not_measured, outliers, time_unit_hz
-    from ..leg_pairing import pair_legs
-    from ..sides import identify, relabel, untangle_limbs
+    from ..sides import relabel
+    from ..sides_stage import right_left
 
     prof = body.profile(scene.profile)
     flagged = not_measured(prof, theta=reg.theta, above_water=reg.above_water, occluded=reg.occluded,
                            confidence=reg.confidence, fit=reg.fit, under_water=reg.under_water, pinned=reg.pinned)
-    theta, swapped = identify(reg.theta, ~flagged, prof, key_index=k)
-    flagged = relabel(flagged, swapped, prof)
 
-    def follow(crossed, level):  # the flags move with their segments, level by level
+    def follow(exchanged, level):  # the flags move with their segments
         nonlocal flagged
-        flagged = relabel(flagged, crossed, prof, level=level)
+        flagged = relabel(flagged, exchanged, prof, level=level)
 
-    theta, _ = untangle_limbs(theta, lambda th: ~flagged, prof, key_index=k, follow=follow)
-    if PAIR_LEGS:
-        theta, paired = pair_legs(theta, ~flagged, prof, key_index=k, fps=scene.fps)
-        for level in range(paired.shape[2]):
-            follow(paired[:, :, level], level)
+    theta, _, _ = right_left(reg.theta, lambda th: ~flagged, prof, key_index=k, fps=scene.fps, follow=follow,
+                             params={"pair_legs": PAIR_LEGS})
     if OUTLIERS:
         flagged = flagged | outliers(theta, flagged)
     flagged = measured_at_key_frame(flagged, theta, k)
