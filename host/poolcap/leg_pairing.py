@@ -24,7 +24,7 @@ without it; thighs and shanks pooled RMSE): better on five recordings (9.2 -> 7.
 8.2 -> 4.4, 18.1 -> 11.7, 12.6 -> 12.0°), worse on one (17.1 -> 18.1°), the other twelve the
 same; nothing changed on the bench's 29 rendered scenes. Legs exchanged whole (thigh and shank
 together; seeds 7, 9, 14, 15) pair correctly with each other and are not seen by this test: the
-legs' largest error left. Where the undecided frames before the first mispaired window were
+legs' largest error then, which :mod:`.leg_period` (run before this) mends from the kick's period. Where the undecided frames before the first mispaired window were
 counted as mispaired (a leg lost at the image's edge), one recording read 18.1 -> 23.1°. The
 feet (foot_r / foot_l RMSE, the same runs): seed 10 23.6 / 22.1 -> 15.0 / 6.8°, seed 13 14.5 /
 25.4 -> 10.5 / 23.3°, the other sixteen the same.

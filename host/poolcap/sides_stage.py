@@ -4,12 +4,16 @@ Whole limbs by continuity first (:func:`poolcap.sides.identify`: a label exchang
 jump), then the segments the registration made bounce off each other where they crossed, level by
 level: thighs, then shanks (:func:`poolcap.sides.untangle_limbs`: no jump, only the slopes tell;
 the legs only, ``sides.UNTANGLED_LIMBS``: arms turning the same way round have alike slopes), then
-the stretches where a shank still goes with the other leg's thigh, or a foot with the other leg's
+the stretches, however long, where a leg's thigh, shank or foot, or all three, repeat the other
+leg's a cycle earlier (:func:`poolcap.leg_period.relabel_by_period`: the kick's period), then the
+stretches where a shank still goes with the other leg's thigh, or a foot with the other leg's
 shank (:func:`poolcap.leg_pairing.pair_legs`: the kick's coordination, learnt around the key frame).
 
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
-:func:`poolcap.sides.untangle_crossings`), ``pair_legs`` (true), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
+:func:`poolcap.sides.untangle_crossings`), ``leg_period`` (true), ``period_levels`` ([0, 1, 2]: thighs,
+shanks, feet), ``period_margin_deg`` (3.0), ``period_near_deg`` (20.0), ``period_min_autocorrelation``
+(0.5; see :mod:`poolcap.leg_period`), ``pair_legs`` (true), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
 both limbs within this per segment, see :data:`poolcap.sides.CONTINUE_DEG`).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
 continuity says so; ``swapped`` (F, limb pairs): whole limbs exchanged; ``crossed`` (F, limb pairs,
@@ -57,8 +61,8 @@ def run(ctx) -> None:
 
 def right_left(theta, seen_of, prof, *, key_index: int, fps: float, follow, params: dict):
     """The whole right/left chain on registered angles: :func:`poolcap.sides.identify`, then
-    :func:`poolcap.sides.untangle_limbs`, then :func:`poolcap.leg_pairing.pair_legs`, with the
-    stage's ``params``. ``seen_of(theta)`` gives the frames each segment was measured in as the
+    :func:`poolcap.sides.untangle_limbs`, then :func:`poolcap.leg_period.relabel_by_period`, then
+    :func:`poolcap.leg_pairing.pair_legs`, with the stage's ``params``. ``seen_of(theta)`` gives the frames each segment was measured in as the
     labels stand; ``follow(exchanged, level)`` (level None: whole limbs) relabels the caller's
     per-segment arrays after each step. Returns the angles, ``swapped`` and ``crossed``. The bench
     (:func:`poolcap.register.bench.finish`) runs the same chain."""
@@ -77,6 +81,23 @@ def right_left(theta, seen_of, prof, *, key_index: int, fps: float, follow, para
         theta, crossed = untangle_limbs(theta, seen_of, prof, key_index=key_index,
                                         near_deg=float(params.get("crossing_near_deg", 6.0)), follow=follow,
                                         max_frames=max(1, int(round(float(params.get("crossing_max_s", 1.0)) * fps))))
+    if params.get("leg_period", True):
+        # stretches where a leg (or one of its segments) has the other's labels, from the kick's
+        # period: a leg repeats itself a cycle later, the other is half a cycle off
+        from .leg_period import MARGIN_DEG, MIN_AUTOCORRELATION, NEAR_DEG, relabel_by_period
+
+        theta, periodic = relabel_by_period(
+            theta, seen_of(theta), prof, key_index=key_index, fps=fps,
+            levels=tuple(int(x) for x in params.get("period_levels", (0, 1, 2))),
+            margin_deg=float(params.get("period_margin_deg", MARGIN_DEG)),
+            near_deg=float(params.get("period_near_deg", NEAR_DEG)),
+            min_autocorrelation=float(params.get("period_min_autocorrelation", MIN_AUTOCORRELATION)))
+        for level in range(periodic.shape[2]):
+            follow(periodic[:, :, level], level)
+        both = np.zeros(periodic.shape[:2] + (max(crossed.shape[2], periodic.shape[2]),), bool)
+        both[:, :, :crossed.shape[2]] = crossed
+        both[:, :, :periodic.shape[2]] ^= periodic
+        crossed = both
     if params.get("pair_legs", True):
         # stretches where a shank went with the other leg's thigh, or a foot with the other
         # leg's shank, from the kick's coordination

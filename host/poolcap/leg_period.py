@@ -1,0 +1,187 @@
+"""Right and left legs from the kick's period: each leg repeats itself a cycle later.
+
+Right/left identification (:mod:`.sides`) decides at each crossing, from ten frames of slope,
+whether the registration kept each leg or let it bounce off the other; a wrong or missed decision
+leaves a leg's labels exchanged until the next one, often for hundreds of frames, and where the
+thigh and shank slipped together (a leg exchanged whole) :mod:`.leg_pairing` sees nothing wrong.
+A kick (and a running stride) is periodic, though: a leg's angle now is close to its angle one
+cycle ago, while the other leg is half a cycle from it. Where the labels changed within the last
+cycle, the angles a cycle apart disagree by the kick's full swing (25-35° on recordings, against
+2-5° with the right labels): each wrong exchange shows for one whole cycle, not a few frames.
+
+The labels may change only where the two segments meet (a bounce happens at a touch), so the
+frames are cut there into intervals, each either kept or exchanged. The choice minimises, over
+the whole recording, the disagreement of every frame with the frame one period earlier (both as
+relabelled) plus a price for every change (``margin_deg`` per frame of a cycle: a change must
+pay for itself), with the key frame's interval kept (its labels are given); a Viterbi pass over
+the intervals, remembering the choices a period back, finds it exactly. Each level (thighs, then
+shanks) is relabelled on its own angles. Nothing is changed where the legs do not repeat: no
+period found, or its autocorrelation under ``min_autocorrelation``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import body
+from .sides import UNTANGLED_LIMBS, limb_pairs
+
+MIN_AUTOCORRELATION = 0.5
+PERIOD_S = (0.25, 1.5)  # a flutter kick's cycle and a running stride lie within
+MARGIN_DEG = 3.0
+NEAR_DEG = 20.0  # segments this close may have bounced
+UNSEEN_WEIGHT = 0.3
+MAX_STATES = 1 << 12
+
+
+def relabel_by_period(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int, fps: float,
+                      levels: tuple = (0, 1, 2), margin_deg: float = MARGIN_DEG, near_deg: float = NEAR_DEG,
+                      min_autocorrelation: float = MIN_AUTOCORRELATION) -> tuple[np.ndarray, np.ndarray]:
+    """Relabel the legs' segments at ``levels`` (0: thighs, 1: shanks) where the kick's period
+    says they are exchanged. Returns the angles and ``exchanged`` (F, limb pairs, max level + 1)."""
+    theta = np.array(theta, float)
+    F = len(theta)
+    pairs = limb_pairs(prof)
+    out = np.zeros((F, len(pairs), max(levels) + 1 if levels else 0), bool)
+    for k, (R, L) in enumerate(pairs):
+        if prof.names[R[0]].rsplit("_", 1)[0] not in UNTANGLED_LIMBS:
+            continue
+        for level in levels:
+            if level >= min(len(R), len(L)):
+                continue
+            r, l_ = R[level], L[level]
+            flip = _exchanged(theta[:, r], theta[:, l_], seen[:, r] & seen[:, l_], key_index=key_index, fps=fps,
+                              margin_deg=margin_deg, near_deg=near_deg, min_autocorrelation=min_autocorrelation)
+            if flip.any():
+                theta[flip, r], theta[flip, l_] = theta[flip, l_].copy(), theta[flip, r].copy()
+                out[:, k, level] = flip
+    return theta, out
+
+
+def kick_period(a: np.ndarray, b: np.ndarray, seen: np.ndarray, fps: float,
+                period_s: tuple = PERIOD_S) -> tuple[int, float]:
+    """The legs' common period (frames) from both angles' autocorrelation (the strongest peak
+    within ``period_s``), and its value there (0 when there is none: too few frames, no peak).
+    Where the labels are exchanged a leg is half a cycle off and the value falls (0.49 on a
+    recording with a 170-frame exchange, 0.8-0.9 once mended), but the peak stays."""
+    ok = seen & np.isfinite(a) & np.isfinite(b)
+    lo, hi = int(round(period_s[0] * fps)), int(round(period_s[1] * fps))
+    if ok.sum() < 2 * lo or len(a) < 2 * lo:
+        return 0, 0.0
+    t = np.arange(len(a))
+    ac = 0.5 * sum(_autocorrelation(np.interp(t, t[ok], x[ok])) for x in (a, b))
+    T = _strongest_peak(ac, lo, min(hi, len(a) // 2))
+    return (0, 0.0) if T is None else (T, float(ac[T]))
+
+
+def _autocorrelation(y: np.ndarray) -> np.ndarray:
+    """Normalised, unbiased autocorrelation of ``y`` after removing its linear trend (unseen
+    frames bridged by the caller: they must not add a period of their own)."""
+    t = np.arange(len(y))
+    y = y - np.polyval(np.polyfit(t, y, 1), t)
+    n = len(y)
+    spec = np.fft.rfft(y, 2 * n)
+    ac = np.fft.irfft(spec * np.conj(spec))[:n]
+    return ac / np.maximum(n - np.arange(n), 1) / max(float(np.mean(y * y)), 1e-12)
+
+
+def _strongest_peak(ac: np.ndarray, lo: int, hi: int) -> int | None:
+    """The lag of the highest local maximum of ``ac`` within [lo, hi)."""
+    if hi <= lo + 2:
+        return None
+    seg = ac[lo:hi]
+    peaks = [i for i in range(1, len(seg) - 1) if seg[i] >= seg[i - 1] and seg[i] > seg[i + 1]]
+    return lo + max(peaks, key=lambda i: seg[i]) if peaks else None
+
+
+def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorrelation) -> np.ndarray:
+    F = len(a)
+    flip = np.zeros(F, bool)
+    T, _ = kick_period(a, b, seen, fps)
+    if T == 0 or F < 2 * T:
+        return flip
+    d = lambda x, y: np.abs((x - y + 180.0) % 360.0 - 180.0)  # noqa: E731
+    t = np.arange(T, F)
+    keep = d(a[t], a[t - T]) + d(b[t], b[t - T])
+    swap = d(a[t], b[t - T]) + d(b[t], a[t - T])
+    w = np.where(seen[t], 1.0, UNSEEN_WEIGHT) * np.where(seen[t - T], 1.0, UNSEEN_WEIGHT)
+    w = np.where(np.isfinite(keep) & np.isfinite(swap), w, 0.0)
+    keep, swap = np.nan_to_num(keep) * w, np.nan_to_num(swap) * w
+    cuts = _touches(d(a, b), near_deg, spacing=max(T // 4, 2))
+    bounds = np.array([0, *cuts, F])
+    m = len(bounds) - 1
+    of = np.searchsorted(bounds, np.arange(F), side="right") - 1  # frame -> interval
+    j, jl = of[t], of[t - T]
+    K = int(np.max(j - jl)) if len(t) else 0
+    if 1 << (K + 1) > MAX_STATES:
+        return flip
+    # per interval and lag (intervals back), the summed disagreement kept and exchanged
+    ks = np.zeros((m, K + 1))
+    ss = np.zeros((m, K + 1))
+    np.add.at(ks, (j, j - jl), keep)
+    np.add.at(ss, (j, j - jl), swap)
+    price = margin_deg * T
+    key_j = int(of[int(np.clip(key_index, 0, F - 1))])
+    choice = _viterbi(ks, ss, price, key_j)
+    for i in range(m):
+        if choice[i]:
+            flip[bounds[i]:bounds[i + 1]] = True
+    # the legs must repeat with the new labels (or with the old, if nothing changed): no
+    # relabelling of legs that do not kick in a rhythm
+    a2, b2 = np.where(flip, b, a), np.where(flip, a, b)
+    _, strength = kick_period(a2, b2, seen, fps)
+    if strength < min_autocorrelation:
+        flip[:] = False
+    return flip
+
+
+def _touches(gap: np.ndarray, near_deg: float, spacing: int) -> list[int]:
+    """Frames where the two segments meet: local minima of their angle difference under
+    ``near_deg``, the closest of any within ``spacing`` frames."""
+    F = len(gap)
+    g = np.where(np.isfinite(gap), gap, np.inf)
+    minima = [i for i in range(1, F - 1) if g[i] <= near_deg and g[i] <= g[i - 1] and g[i] < g[i + 1]]
+    cuts: list[int] = []
+    for i in sorted(minima, key=lambda i: g[i]):
+        if all(abs(i - c) > spacing for c in cuts):
+            cuts.append(i)
+    return sorted(cuts)
+
+
+def _viterbi(ks: np.ndarray, ss: np.ndarray, price: float, key_j: int) -> np.ndarray:
+    """Each interval kept (0) or exchanged (1): the least summed disagreement plus ``price`` per
+    change, interval ``key_j`` kept. ``ks[j, l]`` / ``ss[j, l]``: interval j's disagreement with
+    the frames a period earlier that lie ``l`` intervals back, when both have the same / different
+    choice. A state is the last K + 1 choices (bit l: the choice l intervals back)."""
+    m, K1 = ks.shape
+    n = 1 << K1
+    states = np.arange(n)
+    bits = (states[:, None] >> np.arange(K1)[None, :]) & 1  # (n, K1)
+    # the cost of interval j in state s: lag l compares bit 0 with bit l (unknown bits before the
+    # first interval are never used: ks/ss are zero there)
+    same = bits == bits[:, :1]
+    cost = np.full(n, np.inf)
+    cost[0] = 0.0  # before the first interval: nothing chosen (never compared: ks, ss are zero there)
+    back = np.zeros((m, n), np.int64)
+    # state s (this choice in bit 0) follows one of two states: the same history shifted, with
+    # the choice that falls off the end either way
+    p0 = states >> 1
+    p1 = p0 | (1 << (K1 - 1))
+    c0 = price * ((states & 1) != (p0 & 1))  # a change of choice from that state
+    c1 = price * ((states & 1) != (p1 & 1))
+    for jj in range(m):
+        v0, v1 = (cost[p0] + c0, cost[p1] + c1) if jj > 0 else (cost[p0], cost[p1])
+        new = np.minimum(v0, v1)
+        arg = np.where(v1 < v0, p1, p0)
+        local = np.where(same, ks[jj][None, :], ss[jj][None, :]).sum(1)
+        new = new + local
+        if jj == key_j:
+            new[(states & 1) == 1] = np.inf
+        cost = new
+        back[jj] = arg
+    s = int(np.argmin(cost))
+    choice = np.zeros(m, bool)
+    for jj in range(m - 1, -1, -1):
+        choice[jj] = bool(s & 1)
+        s = int(back[jj, s])
+    return choice
