@@ -14,9 +14,25 @@ frames are cut there into intervals, each either kept or exchanged. The choice m
 the whole recording, the disagreement of every frame with the frame one period earlier (both as
 relabelled) plus a price for every change (``margin_deg`` per frame of a cycle: a change must
 pay for itself), with the key frame's interval kept (its labels are given); a Viterbi pass over
-the intervals, remembering the choices a period back, finds it exactly. Each level (thighs, then
-shanks) is relabelled on its own angles. Nothing is changed where the legs do not repeat: no
-period found, or its autocorrelation under ``min_autocorrelation``.
+the intervals, remembering the choices a period back, finds it exactly. Each level (thighs,
+shanks, feet) is relabelled on its own angles. Nothing is changed where the legs do not repeat:
+no period found, or, with the new labels, the legs' autocorrelation at the period under
+``min_autocorrelation`` (checked after the choice: exchanged stretches themselves pull it down,
+0.49 before and 0.8-0.9 after on one recording).
+
+Our renderer's kick is strictly periodic (six beats locked to the stroke); a swimmer's varies
+from cycle to cycle. The test with the legs right and a kick slowing from 2.0 to 1.6 Hz while
+its swing grows by 30 % changes nothing (``test_leg_period.py``); real recordings should be
+checked when we have them with a truth.
+
+Measured (make bench-recordings SEEDS="1 ... 18" ARGS="--again ..." against the same recordings
+without it, 22 December), thighs and shanks pooled RMSE: better on twelve of 18 (seed 3 7.9 ->
+4.8, 5 12.2 -> 6.3, 7 13.6 -> 4.3, 9 18.1 -> 6.1, 13 9.2 -> 4.6, 14 12.8 -> 4.0, 15 13.1 -> 5.7, 18
+12.0 -> 6.8°), worse on none, mean 8.99 -> 5.50°; no thigh or shank is left exchanged against the
+truth for ten frames or more on any of them (feet on five). Feet pooled, over the same sides and
+fill re-run on the recordings' registrations (a throw-away script): mean 15.6 -> 10.1°, none
+worse. The price was chosen on those 18 (all of them: 0.75-2° gave the legs the same; the feet
+10.1 at 0.75-1°, 10.9 at 2°, 11.2 at 3°, 13.1 at 6°). The bench's 29 rendered scenes: no change.
 """
 
 from __future__ import annotations
@@ -28,7 +44,7 @@ from .sides import UNTANGLED_LIMBS, limb_pairs
 
 MIN_AUTOCORRELATION = 0.5
 PERIOD_S = (0.25, 1.5)  # a flutter kick's cycle and a running stride lie within
-MARGIN_DEG = 3.0
+MARGIN_DEG = 1.0
 NEAR_DEG = 20.0  # segments this close may have bounced
 UNSEEN_WEIGHT = 0.3
 MAX_STATES = 1 << 12

@@ -12,7 +12,7 @@ shank (:func:`poolcap.leg_pairing.pair_legs`: the kick's coordination, learnt ar
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
 :func:`poolcap.sides.untangle_crossings`), ``leg_period`` (true), ``period_levels`` ([0, 1, 2]: thighs,
-shanks, feet), ``period_margin_deg`` (3.0), ``period_near_deg`` (20.0), ``period_min_autocorrelation``
+shanks, feet), ``period_margin_deg`` (1.0), ``period_near_deg`` (20.0), ``period_min_autocorrelation``
 (0.5; see :mod:`poolcap.leg_period`), ``pair_legs`` (true), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
 both limbs within this per segment, see :data:`poolcap.sides.CONTINUE_DEG`).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
