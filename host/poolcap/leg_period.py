@@ -26,7 +26,7 @@ its swing grows by 30 % changes nothing (``test_leg_period.py``); real recording
 checked when we have them with a truth.
 
 Measured (make bench-recordings SEEDS="1 ... 18" ARGS="--again ..." against the same recordings
-without it, 22 December), thighs and shanks pooled RMSE: better on twelve of 18 (seed 3 7.9 ->
+without it, 22 December), thighs and shanks pooled RMSE: better on thirteen of 18 (seed 3 7.9 ->
 4.8, 5 12.2 -> 6.3, 7 13.6 -> 4.3, 9 18.1 -> 6.1, 13 9.2 -> 4.6, 14 12.8 -> 4.0, 15 13.1 -> 5.7, 18
 12.0 -> 6.8°), worse on none, mean 8.99 -> 5.50°; no thigh or shank is left exchanged against the
 truth for ten frames or more on any of them (feet on five). Feet pooled, over the same sides and
