@@ -74,7 +74,11 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # crossed shanks where the feet were lost in the splash. On the sprint the one exchange swapped the
 # legs whole (hip 1.91 -> 2.03°). Again with poolcap.leg_pairing in the sides stage, 18 recordings
 # (make bench-recordings SEEDS="1 ... 18" ARGS="--again ..."): legs better on six (18.1 -> 11.4°
-# the most), worse on ten (5.3 -> 14.2, 12.0 -> 18.0°).
+# the most), worse on ten (5.3 -> 14.2, 12.0 -> 18.0°). Once more with poolcap.leg_period (22
+# December, the same 18): thighs and shanks better on six (11.7 -> 6.0, 6.3 -> 3.8, 4.0 -> 2.3°),
+# worse on five (6.1 -> 8.1, 4.8 -> 6.3, 4.6 -> 5.7°), mean 5.51 -> 5.12°; but the feet worse on four
+# (foot_r 9.1 -> 18.4, 9.2 -> 19.3, 6.6 -> 22.7°), better on two (10.0 -> 5.4, 16.6 -> 9.8°), and feet
+# exchanged against the truth on eight recordings instead of five.
 
 
 @dataclass
