@@ -92,20 +92,23 @@ def right_left(theta, seen_of, prof, *, key_index: int, fps: float, follow, para
             margin_deg=float(params.get("period_margin_deg", MARGIN_DEG)),
             near_deg=float(params.get("period_near_deg", NEAR_DEG)),
             min_autocorrelation=float(params.get("period_min_autocorrelation", MIN_AUTOCORRELATION)))
-        for level in range(periodic.shape[2]):
-            follow(periodic[:, :, level], level)
-        both = np.zeros(periodic.shape[:2] + (max(crossed.shape[2], periodic.shape[2]),), bool)
-        both[:, :, :crossed.shape[2]] = crossed
-        both[:, :, :periodic.shape[2]] ^= periodic
-        crossed = both
+        crossed = _exchanged_too(crossed, periodic, follow)
     if params.get("pair_legs", True):
         # stretches where a shank went with the other leg's thigh, or a foot with the other
         # leg's shank, from the kick's coordination
         theta, paired = pair_legs(theta, seen_of(theta), prof, key_index=key_index, fps=fps)
-        for level in range(paired.shape[2]):
-            follow(paired[:, :, level], level)
-        both = np.zeros(paired.shape[:2] + (max(crossed.shape[2], paired.shape[2]),), bool)
-        both[:, :, :crossed.shape[2]] = crossed
-        both[:, :, :paired.shape[2]] ^= paired
-        crossed = both
+        crossed = _exchanged_too(crossed, paired, follow)
     return theta, swapped, crossed
+
+
+def _exchanged_too(crossed, more, follow):
+    """``crossed`` (F, limb pairs, levels) with a later step's exchanges ``more`` added (an
+    exchange undoes an earlier one), each level's first passed to ``follow``."""
+    import numpy as np
+
+    for level in range(more.shape[2]):
+        follow(more[:, :, level], level)
+    both = np.zeros(more.shape[:2] + (max(crossed.shape[2], more.shape[2]),), bool)
+    both[:, :, :crossed.shape[2]] = crossed
+    both[:, :, :more.shape[2]] ^= more
+    return both
