@@ -65,6 +65,13 @@ MIN_PINNED = 0.5
 # RMSE 16.2 / 21.6 / 25.4 -> 10.9 / 16.9 / 17.4°, nothing else changed; the whole far arm kept:
 # its upper arm 9.2 / 9.8 -> 11.7 / 17.2°; the hand: mixed. The bench's renderings: no change.
 HELD_WHEN_HIDDEN = ("elbow",)
+# A pose whose root does not fit is lost as a whole: every joint hangs from the root, and a segment
+# placed from a misplaced joint can fit part of its pixels where it lands. On one of 18 device
+# recordings the swimmer's hip was placed 17 px above the surface for the first 45 frames
+# (confidence 0.00-0.18), the trunk 35-50° off at confidence 0.6, a shank 2-33° off at 0.65-0.94;
+# everywhere else, on the 18 recordings and the bench's renderings, the hip's confidence is 0.97
+# or more (fitted) or, on recordings, over 0.4. Such frames are not measured.
+ROOT_LOST_BELOW = 0.2
 SMOOTH_MEASURED = True  # the spline's value at the measured frames too (see the module's docstring)
 TIME_UNIT_HZ = 20.0  # the abscissa's unit for p: 1/20 s, the thesis's swimming samples (see the module's docstring)
 # running: 1/60 s, half the thesis's 120 fps frame interval. A sprinter's foot turns 170° in a
@@ -88,10 +95,12 @@ def held_when_hidden(prof, joints: tuple = HELD_WHEN_HIDDEN) -> np.ndarray:
 
 def not_measured(prof, *, theta, above_water, occluded, confidence, fit=None, under_water=None, pinned=None,
                  min_confidence: float = MIN_CONFIDENCE, min_pinned: float = MIN_PINNED,
-                 held: tuple = HELD_WHEN_HIDDEN) -> np.ndarray:
+                 held: tuple = HELD_WHEN_HIDDEN, root_lost_below: float = ROOT_LOST_BELOW) -> np.ndarray:
     """(F, S) the frames a segment's angle is filled in rather than taken from the registration:
     above water, hidden (but see HELD_WHEN_HIDDEN: their confidence then leaves the exposure out,
-    when ``fit`` and ``under_water`` are given), low confidence and not pinned, or no angle."""
+    when ``fit`` and ``under_water`` are given), low confidence and not pinned, or no angle; and
+    every segment where the root's confidence is under ``root_lost_below`` (see ROOT_LOST_BELOW)."""
+    root_lost = _root_confidence(prof, confidence) < root_lost_below
     occluded = np.asarray(occluded, bool)
     if held and fit is not None and under_water is not None:
         keep = held_when_hidden(prof, held)
@@ -99,7 +108,13 @@ def not_measured(prof, *, theta, above_water, occluded, confidence, fit=None, un
         confidence = np.where(keep, np.clip(np.asarray(fit) * np.asarray(under_water), 0.0, 1.0), confidence)
     flagged = np.asarray(above_water, bool) | occluded | untrusted(confidence, pinned, min_confidence=min_confidence,
                                                                  min_pinned=min_pinned)
-    return flagged | ~np.isfinite(theta)
+    return flagged | ~np.isfinite(theta) | root_lost[:, None]
+
+
+def _root_confidence(prof, confidence) -> np.ndarray:
+    """(F,) the root segment's confidence (the hip: every joint hangs from it)."""
+    root = [i for i, s in enumerate(prof.segments) if s.parent is None][0]
+    return np.asarray(confidence, float)[:, root]
 
 
 def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_confidence: float = MIN_CONFIDENCE,

@@ -8,7 +8,8 @@ measured values are held before and after them, default `fill.MAX_END_HOLD_S` = 
 missing), ``min_confidence`` (segments below it count as not measured,
 default `fill.MIN_CONFIDENCE` = 0.5, unless the silhouette still pins their angle: ``min_pinned``,
 default `fill.MIN_PINNED` = 0.5, the registration's ``pinned``; a large value turns that off),
-``held_when_hidden`` (comma-separated joint kinds whose segments keep the registration's angle
+``root_lost_below`` (every segment counts as not measured where the root's confidence is below
+it: the pose is lost, default `fill.ROOT_LOST_BELOW` = 0.2; 0 turns it off), ``held_when_hidden`` (comma-separated joint kinds whose segments keep the registration's angle
 where hidden behind the body, default `fill.HELD_WHEN_HIDDEN` = ``elbow``: the forearms; empty:
 every hidden frame is filled), ``outlier_deg`` (6: a frame further than this from its neighbours' running median
 counts as not measured; 0 turns it off), ``time_unit_hz`` (``p`` applies to time in units of
@@ -31,7 +32,7 @@ def run(ctx) -> None:
     import numpy as np
 
     from . import body
-    from .fill import (HELD_WHEN_HIDDEN, MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
+    from .fill import (HELD_WHEN_HIDDEN, MAX_END_HOLD_S, MIN_CONFIDENCE, MIN_PINNED, ROOT_LOST_BELOW, SMOOTH_MEASURED, fill_angles, measured_at_key_frame, outliers, time_unit_hz,
                        turning_segments, not_measured)
     from .model import load as load_model
     from .register.outputs import frame_rate, joint_angles, load_npz, save_npz, write_angles_csv, write_csv
@@ -51,7 +52,8 @@ def run(ctx) -> None:
                            confidence=src["confidence"], fit=src.get("fit"), under_water=src.get("under_water"),
                            pinned=src.get("pinned"), held=tuple(h for h in held if h),
                            min_confidence=float(ctx.params.get("min_confidence", MIN_CONFIDENCE)),
-                           min_pinned=float(ctx.params.get("min_pinned", MIN_PINNED)))
+                           min_pinned=float(ctx.params.get("min_pinned", MIN_PINNED)),
+                           root_lost_below=float(ctx.params.get("root_lost_below", ROOT_LOST_BELOW)))
     if float(ctx.params.get("outlier_deg", 6.0)) > 0:
         flagged |= outliers(src["theta_deg"], flagged, threshold_deg=float(ctx.params.get("outlier_deg", 6.0)))
     if "key_index" in src:

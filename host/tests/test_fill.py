@@ -191,3 +191,32 @@ def test_a_hidden_forearm_keeps_the_registrations_angle_other_hidden_segments_ar
     flagged = not_measured(prof, theta=theta, above_water=above, occluded=hidden, confidence=conf, fit=fit,
                            under_water=uw, held=())
     assert flagged[10:30, fore].all()
+
+
+def test_a_pose_whose_root_does_not_fit_is_not_measured_at_all():
+    from poolcap import body
+    from poolcap.fill import fill_angles, not_measured
+
+    prof = body.FRONT_CRAWL
+    names = list(prof.names)
+    F, S = 60, len(names)
+    theta = np.tile(np.linspace(0.0, 30.0, S), (F, 1))
+    conf = np.full((F, S), 0.9)
+    hip, trunk = names.index("hip"), names.index("trunk")
+    # the hip placed above the surface for the first 20 frames: the trunk hanging from it still
+    # fits part of its pixels (0.6), 40° off
+    conf[:20, hip] = 0.08
+    conf[:20, trunk] = 0.6
+    theta[:20, trunk] += 40.0
+    kw = dict(theta=theta, above_water=np.zeros((F, S), bool), occluded=np.zeros((F, S), bool), confidence=conf)
+    flagged = not_measured(prof, **kw)
+    assert flagged[:20].all() and not flagged[20:].any()
+    filled = fill_angles(theta, flagged, fps=120.0, max_end_hold=6)
+    assert np.isnan(filled.theta[:14, trunk]).all() and filled.missing[:14].all()  # missing, not 40° off
+    assert abs(filled.theta[16, trunk] - theta[30, trunk]) < 1.0  # the first fitted value held briefly
+    # a root merely half under water (a hip near the surface) is no lost pose
+    conf[:20, hip] = 0.45
+    assert not not_measured(prof, **dict(kw, confidence=conf))[:, trunk].any()
+    # and the rule can be turned off
+    conf[:20, hip] = 0.08
+    assert not not_measured(prof, **dict(kw, confidence=conf), root_lost_below=0.0)[:, trunk].any()
