@@ -4,6 +4,7 @@
 //
 // Each test runs in a forked child with its own POOLCAP_REPLAY_* settings: the library reads
 // them when the device is first opened, once per process.
+#include <algorithm>
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/videodev2.h>
@@ -481,14 +482,18 @@ TEST(Replay, DropLogNamesTheLostFramesAndTheIdleClient) {
     }
     // every sequence between the two delivered frames is logged, but for the test recording's own
     // gaps (sequences 3 and 9 of each 11-sequence loop were never recorded:
-    // LoopContinuesSequencesAndTimestamps)
+    // LoopContinuesSequencesAndTimestamps). Frames that fall due after the second one, while the
+    // client holds its only buffer until STREAMOFF, are lost too and logged after it: on a loaded
+    // machine that stretch lasted six frames (sequences 6-11, CI).
     ASSERT_FALSE(seqs.empty());
     EXPECT_EQ(seqs.front(), 1u);
     for (size_t i = 1; i < seqs.size(); ++i) EXPECT_GT(seqs[i], seqs[i - 1]);
-    EXPECT_LT(seqs.back(), b.sequence);
+    size_t between = 0;
+    for (uint32_t q : seqs) between += (q < b.sequence);
+    EXPECT_EQ(std::count(seqs.begin(), seqs.end(), b.sequence), 0);  // the delivered frame is not lost
     size_t expected = 0;
     for (uint32_t q = 1; q < b.sequence; ++q) expected += (q % 11 != 3 && q % 11 != 9);
-    EXPECT_EQ(seqs.size(), expected);
+    EXPECT_EQ(between, expected);
     EXPECT_GT(idle_max, 30.0);       // no buffer queued for most of the pause
     EXPECT_LT(late_max, idle_max);   // every lost frame fell due after the client's last QBUF
     EXPECT_GE(late_max, 0.0);
