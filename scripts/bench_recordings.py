@@ -13,8 +13,9 @@ To judge a change to the tracker on recordings, compare it on the same ones: the
 differ from run to run (the daemon's background model, the timing): three recordings of seed 2's
 scene read 10, 18 and about 47° for the arms' pooled RMSE. ``--again PARAMS.toml`` re-analyses the
 recordings the last run left (model, register, sides, fill; calib and kinematics for the coach's
-numbers) with the demo's parameters plus those in PARAMS.toml (say ``[register]`` and a tracker
-setting), into a copy of each session, and prints the same tables. Seeds 1-5 are the ones
+numbers) with the demo's parameters, overridden section by section by those in PARAMS.toml (say
+``[register]`` and a tracker setting, or ``[model]`` and ``shapes``), into a copy of each session,
+and prints the same tables. Seeds 1-5 are the ones
 settings were chosen on; judge a change on others too (``SEEDS="6 7 ..."``): a stroke-rate prior
 for the arms that helped on all of 1-5 was worse on six of eight others.
 
@@ -24,10 +25,12 @@ Usage: bench_recordings.py [--again PARAMS.toml] [SEED ...] (default seeds 1-5).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -64,8 +67,17 @@ def again(seed: int, extra: Path) -> tuple[Path, Path]:
     copy = out / f"again-{extra.stem}" / sessions[-1].name
     shutil.rmtree(copy.parent, ignore_errors=True)
     shutil.copytree(sessions[-1], copy)
-    params = copy.parent / "params.toml"
-    params.write_text((out / "params.toml").read_text() + "\n" + extra.read_text())
+    # the extra settings over the demo's, section by section (a [model] of its own must not repeat
+    # the demo's table, which TOML refuses): written as JSON, which analyze reads too
+    merged = tomllib.loads((out / "params.toml").read_text())
+    try:
+        more = tomllib.loads(extra.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SystemExit(f"bench-recordings: {extra} is not TOML ({exc}): give sections of analysis parameters") from None
+    for section, values in more.items():
+        merged.setdefault(section, {}).update(values)
+    params = copy.parent / "params.json"
+    params.write_text(json.dumps(merged, indent=1))
     log = copy.parent / "analyze.log"
     with open(log, "w") as f:
         r = subprocess.run([str(ROOT / ".venv" / "bin" / "poolcap"), "analyze", str(copy), "--stages",
