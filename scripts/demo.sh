@@ -99,7 +99,9 @@ ref=../shared/data/swumsuit-standard-crawl
 $PC analyze "$SESSION" --params "$OUT/params.toml" --stages model
 key=$(.venv/bin/python -c "import json; print(json.load(open('$SESSION/analysis/model/stage.json'))['key_sequence'])")
 .venv/bin/python scripts/demo_clicks.py "$OUT/scene.truth.npz" "$key" 0.5 > "$OUT/clicks.json"
-printf '[model]\nmethod = "joints"\njoints = "%s"\nkey_sequence = %s\n' "$OUT/clicks.json" "$key" >> "$OUT/params.toml"
+# the profile's capsules between the clicked joints (like legs, so the tracker may exchange them
+# where they cross: register.track, SWEEPS), not the key frame's outline split among them
+printf '[model]\nmethod = "joints"\njoints = "%s"\nkey_sequence = %s\nshapes = "template"\n' "$OUT/clicks.json" "$key" >> "$OUT/params.toml"
 status=0
 $PC analyze "$SESSION" --params "$OUT/params.toml" || status=$?
 

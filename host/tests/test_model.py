@@ -87,6 +87,7 @@ def test_joints_split_the_silhouette(shapes):
     joints = {s.joint: chain.proximal[i].tolist() for i, s in enumerate(prof.segments)}
     joints.update({f"{s.name}_end": chain.distal[i].tolist() for i, s in enumerate(prof.segments)})
     m = from_joints({"profile": "front_crawl", "joints": joints}, sil, height_px=h, shapes=shapes)
+    assert m.notes["shapes"] == shapes  # the tracker reads it (legs alike or not)
     assert np.allclose(m.proximal, chain.proximal)
     d = (m.rest_deg - theta + 180) % 360 - 180
     assert np.abs(d).max() < 1e-6

@@ -60,10 +60,18 @@ def test_legs_in_place_are_not_exchanged_whole():
     assert gain == float("-inf")
 
 
-def test_it_is_off_by_default_and_needs_two_legs():
+def test_it_is_on_for_capsule_legs_only_and_needs_two_legs():
     m, _ = template_model(PROF, KEY)
     rig = Rig.from_model(m)
     assert knees.leg_pair(rig) == (PROF.index("thigh_r"), PROF.index("thigh_l"))
-    assert Tracker(rig, (H, W)).p.knee_exchange is False
+    # a model whose maker did not say its legs are alike (split from a silhouette, drawn by hand)
+    assert Tracker(rig, (H, W)).p.knee_exchange is None and not Tracker(rig, (H, W))._knee_exchange
+    m.notes["shapes"] = "silhouette"
+    assert not Tracker(Rig.from_model(m), (H, W))._knee_exchange
+    m.notes["shapes"] = "template"  # the profile's capsules: right and left legs alike
+    assert Tracker(Rig.from_model(m), (H, W))._knee_exchange
+    assert not Tracker(Rig.from_model(m), (H, W), TrackParams(knee_exchange=False))._knee_exchange
+    m.notes["shapes"] = "silhouette"
+    assert Tracker(Rig.from_model(m), (H, W), TrackParams(knee_exchange=True))._knee_exchange
     fly, _ = template_model(body.BUTTERFLY, FLY)
     assert knees.leg_pair(Rig.from_model(fly)) is None

@@ -139,5 +139,7 @@ def from_joints(doc: dict, silhouette: np.ndarray, *, profile: str | None = None
         masks = split_silhouette(prof, silhouette, prox, dist, h)
     else:
         raise UserError(f"model shapes {shapes!r}: use 'silhouette' or 'template'")
-    return model_from_masks(prof, masks, proximal=prox, distal=dist, height_px=h, source="joints",
-                            key_sequence=key_sequence, caps=False)
+    m = model_from_masks(prof, masks, proximal=prox, distal=dist, height_px=h, source="joints",
+                         key_sequence=key_sequence, caps=False)
+    m.notes["shapes"] = shapes  # the tracker exchanges legs only between like shapes (register.track)
+    return m

@@ -43,6 +43,10 @@ class Model:
         ``labels``, ``joints`` or ``template``: how the model was made.
     key_sequence : int
         Sequence number of the key frame in its session (-1 when unknown).
+    notes : dict
+        What the maker noted: ``shapes`` (``template``: every segment the profile's capsule
+        between its joints, so right and left limbs have like shapes; ``silhouette``: split from
+        the key frame's outline), ``hidden_at_key_frame``, the template fit's objective.
     """
 
     profile: str

@@ -108,5 +108,5 @@ def fit_template(silhouette: np.ndarray, profile: str, *, height_px: float | Non
     _, root, theta = best
     m = _template_model(prof, root, theta, h, shape)
     m.key_sequence = key_sequence
-    m.notes = {"fit_objective_px": float(best[0]), "height_estimated": height_px is None}
+    m.notes = {"fit_objective_px": float(best[0]), "height_estimated": height_px is None, "shapes": "template"}
     return m

@@ -56,7 +56,16 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
-# Off by default (21 December 2026, TrackParams.knee_exchange): both legs tried with the thighs
+# On where the model's legs are the profile's capsules (22 December 2026, TrackParams.knee_exchange
+# None), off for legs split from the key frame's silhouette. The numbers below were all with
+# silhouette-split legs on the recordings, where the near and far legs' models differ; with the
+# same 18 recordings' models made from the same clicks with template capsules (make
+# bench-recordings SEEDS="1 ... 18" ARGS="--again F", F holding [model] shapes = "template"), the
+# exchange off -> on: thighs and shanks 4.5-17.4 -> 3.1-6.1° (seed 11 17.4 -> 3.6, seed 2 7.4 ->
+# 3.9°), hip and trunk 1.6-1.8° both, arms 8.3-30.4 -> 6.7-21.6°, feet exchanged against the truth
+# on 13 recordings -> 5; against silhouette-split legs without it (the default until then): thighs
+# and shanks 4.0-6.8 -> 3.1-6.1°, hip and trunk 1.8-3.9 -> 1.6-1.8°, arms 7.6-39.9 -> 6.7-21.6°.
+# Both legs tried with the thighs
 # exchanged (knees.py). Out of a flutter kick's crossing the model's legs can come with each knee in
 # the other's place, the feet where they belong and the shanks crossed (front crawl rendering 7: 30
 # frames, eq. 7 185-660 px worse than the truth, no one-leg move out of it). The candidate: thighs
@@ -119,8 +128,8 @@ class TrackParams:
     recover_candidates: int = 4  # the grid's best distinct candidates refined and compared by eq. 7
     recover_refine_deg: float = 6.0  # ... each refined within this range by the 1-D searches
     recover_velocity_reset_deg: float = 10.0  # a segment re-placed this far starts the next frame at rest
-    knee_exchange: bool = False  # try both legs with the thighs exchanged (knees.py; off: see the
-    # note at SWEEPS) ...
+    knee_exchange: bool | None = None  # try both legs with the thighs exchanged (knees.py; None: where the
+    # model's legs are the profile's capsules, model.notes["shapes"] == "template"; see the note at SWEEPS) ...
     knee_exchange_miss_share: float = 0.04  # ... in a frame where this share of the legs' under-water
     # points are off the silhouette ...
     knee_exchange_miss_max: float = 0.12  # ... and no more (legs further off are lost, not exchanged:
@@ -235,6 +244,9 @@ class Tracker:
         self._arm_tops = {t for t in self._limb_tops if arm[t]}
         self._replaced: list[int] = []
         self._thighs = leg_pair(rig)
+        # legs exchanged only where they are alike: template capsules (see SWEEPS)
+        self._knee_exchange = (self.p.knee_exchange if self.p.knee_exchange is not None
+                               else rig.model.notes.get("shapes") == "template" or rig.model.source == "template")
         self._leg_segments = np.array([] if self._thighs is None else
                                       [int(m) for t in self._thighs for m in rig.subtrees[t]], np.int64)
         self._leg_points = int(sum(rig.off[m + 1] - rig.off[m] for m in self._leg_segments))
@@ -434,7 +446,7 @@ class Tracker:
         self._replaced = []
         if not wide:
             theta, st, refits = self._recover(sil, valid, cost, root_uv, theta, st)
-            if self._thighs is not None and p.knee_exchange and (
+            if self._thighs is not None and self._knee_exchange and (
                     p.knee_exchange_miss_share <= self._legs_miss(st) <= p.knee_exchange_miss_max):
                 theta, st = self._untangle_knees(sil, valid, cost, root_uv, theta, st)
         # inside the rest of the body (every other segment counts here, near or far)
