@@ -32,7 +32,8 @@ without it, 22 December), thighs and shanks pooled RMSE: better on thirteen of 1
 truth for ten frames or more on any of them (feet on five). Feet pooled, over the same sides and
 fill re-run on the recordings' registrations (a throw-away script): mean 15.6 -> 10.1°, none
 worse. The price was chosen on those 18 (all of them: 0.75-2° gave the legs the same; the feet
-10.1 at 0.75-1°, 10.9 at 2°, 11.2 at 3°, 13.1 at 6°). The bench's 29 rendered scenes: no change.
+10.1 at 0.75-1°, 10.9 at 2°, 11.2 at 3°, 13.1 at 6°). The bench's 20 rendered scenes (front
+crawl and butterfly nine each, jog, sprint): no change.
 """
 
 from __future__ import annotations
