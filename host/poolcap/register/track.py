@@ -63,7 +63,7 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # bench-recordings SEEDS="1 ... 18" ARGS="--again F", F holding [model] shapes = "template"), the
 # exchange off -> on: thighs and shanks 4.5-17.4 -> 3.1-6.1° (seed 11 17.4 -> 3.6, seed 2 7.4 ->
 # 3.9°), hip and trunk 1.6-1.8° both, arms 8.3-30.4 -> 6.7-21.6°, feet exchanged against the truth
-# on 13 recordings -> 5; against silhouette-split legs without it (the default until then): thighs
+# on 11 recordings -> 5; against silhouette-split legs without it (the default until then): thighs
 # and shanks 4.0-6.8 -> 3.1-6.1°, hip and trunk 1.8-3.9 -> 1.6-1.8°, arms 7.6-39.9 -> 6.7-21.6°.
 # Both legs tried with the thighs
 # exchanged (knees.py). Out of a flutter kick's crossing the model's legs can come with each knee in
