@@ -113,8 +113,7 @@ def not_measured(prof, *, theta, above_water, occluded, confidence, fit=None, un
 
 def _root_confidence(prof, confidence) -> np.ndarray:
     """(F,) the root segment's confidence (the hip: every joint hangs from it)."""
-    root = [i for i, s in enumerate(prof.segments) if s.parent is None][0]
-    return np.asarray(confidence, float)[:, root]
+    return np.asarray(confidence, float)[:, int(np.flatnonzero(prof.parent_index() < 0)[0])]
 
 
 def untrusted(confidence: np.ndarray, pinned: np.ndarray | None = None, *, min_confidence: float = MIN_CONFIDENCE,

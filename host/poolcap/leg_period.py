@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import body
-from .sides import UNTANGLED_LIMBS, limb_pairs
+from .sides import UNTANGLED_LIMBS, limb_pairs, touch_points
 
 MIN_AUTOCORRELATION = 0.5
 PERIOD_S = (0.25, 1.5)  # a flutter kick's cycle and a running stride lie within
@@ -54,7 +54,7 @@ MAX_STATES = 1 << 12
 def relabel_by_period(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int, fps: float,
                       levels: tuple = (0, 1, 2), margin_deg: float = MARGIN_DEG, near_deg: float = NEAR_DEG,
                       min_autocorrelation: float = MIN_AUTOCORRELATION) -> tuple[np.ndarray, np.ndarray]:
-    """Relabel the legs' segments at ``levels`` (0: thighs, 1: shanks) where the kick's period
+    """Relabel the legs' segments at ``levels`` (0: thighs, 1: shanks, 2: feet) where the kick's period
     says they are exchanged. Returns the angles and ``exchanged`` (F, limb pairs, max level + 1)."""
     theta = np.array(theta, float)
     F = len(theta)
@@ -124,7 +124,7 @@ def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorr
     w = np.where(seen[t], 1.0, UNSEEN_WEIGHT) * np.where(seen[t - T], 1.0, UNSEEN_WEIGHT)
     w = np.where(np.isfinite(keep) & np.isfinite(swap), w, 0.0)
     keep, swap = np.nan_to_num(keep) * w, np.nan_to_num(swap) * w
-    cuts = _touches(d(a, b), near_deg, spacing=max(T // 4, 2))
+    cuts = touch_points(d(a, b), near_deg, max(T // 4, 2))
     bounds = np.array([0, *cuts, F])
     m = len(bounds) - 1
     of = np.searchsorted(bounds, np.arange(F), side="right") - 1  # frame -> interval
@@ -150,19 +150,6 @@ def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorr
     if strength < min_autocorrelation:
         flip[:] = False
     return flip
-
-
-def _touches(gap: np.ndarray, near_deg: float, spacing: int) -> list[int]:
-    """Frames where the two segments meet: local minima of their angle difference under
-    ``near_deg``, the closest of any within ``spacing`` frames."""
-    F = len(gap)
-    g = np.where(np.isfinite(gap), gap, np.inf)
-    minima = [i for i in range(1, F - 1) if g[i] <= near_deg and g[i] <= g[i - 1] and g[i] < g[i + 1]]
-    cuts: list[int] = []
-    for i in sorted(minima, key=lambda i: g[i]):
-        if all(abs(i - c) > spacing for c in cuts):
-            cuts.append(i)
-    return sorted(cuts)
 
 
 def _viterbi(ks: np.ndarray, ss: np.ndarray, price: float, key_j: int) -> np.ndarray:

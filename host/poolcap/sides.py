@@ -56,6 +56,18 @@ def _slope(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[float, float]:
 UNTANGLED_LIMBS = ("thigh",)
 
 
+def touch_points(gap: np.ndarray, near_deg: float, spacing: int) -> list[int]:
+    """Frames where two segments meet: local minima of their angle difference ``gap`` under
+    ``near_deg``, the closest frame of any within ``spacing`` frames of each other (NaN: apart)."""
+    g = np.where(np.isfinite(gap), gap, np.inf)
+    minima = [i for i in range(1, len(g) - 1) if g[i] <= near_deg and g[i] <= g[i - 1] and g[i] < g[i + 1]]
+    touches: list[int] = []
+    for i in sorted(minima, key=lambda i: g[i]):  # the closest frame of each crossing
+        if all(abs(i - j) > spacing for j in touches):
+            touches.append(i)
+    return sorted(touches)
+
+
 def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int = 0,
                        near_deg: float = 6.0, window: int = 10, gap: int = 2, margin: float = 0.3,
                        unseen_weight: float = 0.3, level: int = 0, max_frames: int = 120) -> tuple[np.ndarray, np.ndarray]:
@@ -114,12 +126,7 @@ def untangle_crossings(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, 
         if prof.names[R[0]].rsplit("_", 1)[0] not in UNTANGLED_LIMBS:
             continue
         r, l_ = R[level], L[level]
-        ad = np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0)
-        minima = [i for i in range(1, F - 1) if ad[i] <= near_deg and ad[i] <= ad[i - 1] and ad[i] < ad[i + 1]]
-        touches: list[int] = []
-        for i in sorted(minima, key=lambda i: ad[i]):  # the closest frame of each crossing
-            if all(abs(i - j) > window for j in touches):
-                touches.append(i)
+        touches = touch_points(np.abs((theta[:, r] - theta[:, l_] + 180.0) % 360.0 - 180.0), near_deg, window)
         flip = np.zeros(F, bool)
         ys = {m: np.degrees(np.unwrap(np.radians(theta[:, m]))) for m in (r, l_)}
         ws = {m: np.where(seen[:, m], 1.0, unseen_weight) for m in (r, l_)}
