@@ -54,6 +54,9 @@ def test_model_file_round_trip(tmp_path):
     assert m2.profile == "butterfly" and m2.key_sequence == 42 and m2.height_px == h
     assert all(np.array_equal(a, b) for a, b in zip(m.points, m2.points))
     assert np.allclose(m2.proximal, m.proximal) and np.array_equal(m2.labels, m.labels)
+    assert "shapes" not in m2.notes  # a label image says nothing of like limbs: the tracker reads "not alike"
+    m.notes["shapes"] = "template"  # what the joints and template makers note, kept in the file
+    assert load(m.save(tmp_path / "noted.npz")).notes["shapes"] == "template"
     (tmp_path / "junk.npz").write_bytes(b"not a model")
     with pytest.raises(UserError, match="not a poolcap body model"):
         load(tmp_path / "junk.npz")
