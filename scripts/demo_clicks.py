@@ -19,9 +19,9 @@ def main(path: str, key: int, scale: float) -> None:
     i = int(list(t.sequence).index(key))
     joints = {}
     for s_i, seg in enumerate(prof.segments):
-        joints.setdefault(seg.joint, [float(v) * scale for v in t.proximal_uv[i, s_i]])
+        joints.setdefault(seg.joint, synth_truth.to_processing_px(t.proximal_uv[i, s_i], scale).tolist())
         if not any(c.parent == seg.name and c.attach == "distal" for c in prof.segments):
-            joints[f"{seg.name}_end"] = [float(v) * scale for v in t.distal_uv[i, s_i]]
+            joints[f"{seg.name}_end"] = synth_truth.to_processing_px(t.distal_uv[i, s_i], scale).tolist()
     json.dump({"profile": prof.name, "height_px": float(t.height_px) * scale, "joints": joints}, sys.stdout, indent=1)
 
 

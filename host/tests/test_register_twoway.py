@@ -8,7 +8,7 @@ from poolcap.errors import UserError
 from poolcap.register.pipeline import register_sequence
 from poolcap.register.rig import Rig
 from poolcap.register.track import Tracker, TrackParams
-from poolcap.register.twoway import average_where_agreeing, limbs_other_way
+from poolcap.register.twoway import average_body_where_agreeing, average_where_agreeing, body_other_way, limbs_other_way
 
 from test_register import FLY, H, W, template_model
 
@@ -137,3 +137,55 @@ def test_a_limb_not_averaged_keeps_the_main_track_where_the_two_agree():
     assert np.allclose(averaged[:, arm], truth[:, arm] + 2.0)
     kept = combine(tr, sils, valid_of, root, near, truth, tops, averaged=[])
     assert np.array_equal(kept, near)
+
+
+def test_a_runner_is_tracked_both_ways_whole_and_a_swimmer_by_the_near_arm():
+    for prof, angles, want in ((body.RUNNING, RUN, "body"), (body.BUTTERFLY, FLY, "near_arm")):
+        rig = Rig.from_model(template_model(prof, angles)[0])
+        assert Tracker(rig, (H, W)).p.two_way == want
+        assert Tracker(rig, (H, W), TrackParams(two_way="off")).p.two_way == "off"
+
+
+def test_whole_poses_are_averaged_where_every_angle_and_the_root_agree():
+    root = np.array([[100.0, 50.0], [100.0, 50.0], [100.0, 50.0]])
+    theta = np.array([[90.0, 10.0], [90.0, 10.0], [90.0, 10.0]])
+    other_root = root + np.array([[2.0, 0.0], [2.0, 0.0], [9.0, 0.0]])
+    other = theta + np.array([[4.0, -2.0], [4.0, -20.0], [4.0, -2.0]])
+    r, t, agree = average_body_where_agreeing(root, theta, other_root, other, agree_deg=15.0, agree_px=5.0)
+    assert agree.tolist() == [True, False, False]  # frame 1: one angle apart; frame 2: the roots apart
+    assert r.tolist() == [[101.0, 50.0], [100.0, 50.0], [100.0, 50.0]]
+    assert t.tolist() == [[92.0, 9.0], [90.0, 10.0], [90.0, 10.0]]
+
+
+# a runner at mid-stance (body.py convention, facing +u): hip, hat, right leg, left leg
+RUN = np.array([95, 84, -60, -100, -10, -110, -135, -45], float)
+
+
+def test_the_body_tracked_from_the_end_halves_a_pelvis_the_main_track_turned_too_far():
+    prof = body.RUNNING
+    n = 12
+    m, _ = template_model(prof, RUN)
+    rig = Rig.from_model(m)
+    r0, t0 = rig.rest_pose()
+    truth = np.repeat(t0[None], n, 0)
+    tilt = 6.0 * np.sin(np.linspace(0.0, np.pi, n))  # the pelvis tilts and back; the legs swing
+    truth[:, prof.index("hip")] += tilt
+    truth[:, [prof.index("thigh_r"), prof.index("shank_r")]] += 2.0 * np.arange(n)[:, None]
+    tr = Tracker(rig, (H, W))
+    roots = np.array([tr.joints(r0, truth[0])[rig.root]] * n)
+    sils = np.array([body.render_silhouette(prof, body.forward_kinematics(prof, roots[i], truth[i], 200.0), 200.0, (H, W))
+                     for i in range(n)])
+    hip = prof.index("hip")
+    main = truth.copy()
+    main[3:9, hip] += 6.0  # the main track settled 6° off in the hip's flat valley
+    valid_of = lambda i: np.ones((H, W), bool)
+    other_root, other = body_other_way(tr, sils, valid_of, roots, main, key=0)
+    assert np.array_equal(other[0], main[0])  # the key frame is the model's own
+    err = np.abs(other - truth)
+    # on exact renderings too the pelvis is the least certain angle (eq. 7 is nearly flat in it)
+    assert err[:, hip].max() < 2.5 and err.max() < 4.0, (other - truth).round(1)
+    assert np.abs(other_root - roots).max() < 1.0
+    _, mixed, agree = average_body_where_agreeing(roots, main, other_root, other, agree_deg=15.0, agree_px=6.0)
+    assert agree[1:].all()
+    off = np.abs(mixed[3:9, hip] - truth[3:9, hip])
+    assert off.max() < 4.0 and off.mean() < 3.5, off.round(1)  # 6° halved, give or take the tracker

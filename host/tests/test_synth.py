@@ -367,3 +367,23 @@ def test_an_interrupted_render_leaves_no_files(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         render_scene(tmp_path / "cut", SceneConfig(seconds=0.1, fps=60, empty_seconds=0.0, seed=1), progress=stop)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_truth_coordinates_at_the_processing_size_follow_the_pixels():
+    import cv2
+
+    from poolcap.synth.truth import to_processing_px
+
+    centre = np.array([401.3, 207.8])  # render pixels (1280x720)
+    img = np.zeros((720, 1280), np.float32)
+    cv2.circle(img, tuple(int(round(c * 16)) for c in centre), 40 * 16, 1.0, -1, lineType=cv2.LINE_AA, shift=4)
+    half = cv2.resize(img, (640, 360), interpolation=cv2.INTER_AREA)  # as the scenes are segmented
+
+    def centroid(im):
+        v, u = np.mgrid[:im.shape[0], :im.shape[1]]
+        return np.array([(u * im).sum(), (v * im).sum()]) / im.sum()
+
+    drawn, seen = centroid(img), centroid(half)
+    assert np.abs(drawn - centre).max() < 0.1
+    assert np.abs(to_processing_px(drawn, 0.5) - seen).max() < 1e-3
+    assert np.abs(drawn * 0.5 - seen).min() > 0.24  # scaling alone is a quarter pixel off

@@ -102,6 +102,25 @@ def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
     cpu[others] += spent / max(int(others.sum()), 1)
 
 
+def _two_way_body(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
+    """The whole body tracked the other way in time as well (``TrackParams.two_way = "body"``),
+    each frame the mean of the two poses where they agree (:mod:`.twoway`); the changed frames'
+    statistics and eq. 7 recomputed, the CPU spread over the tracked frames."""
+    from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing, body_other_way
+
+    t0 = time.process_time()
+    other_root, other = body_other_way(eng, sils, valid_of, root, theta, k)
+    new_root, new_theta, agree = average_body_where_agreeing(
+        root, theta, other_root, other, eng.p.two_way_agree_deg, AGREE_HEIGHT_SHARE * eng.rig.model.height_px)
+    agree[k] = False  # the key frame's pose is the model's own
+    for i in np.flatnonzero(agree):
+        root[i], theta[i] = new_root[i], new_theta[i]
+        stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])
+    spent = time.process_time() - t0
+    others = np.arange(len(theta)) != k
+    cpu[others] += spent / max(int(others.sum()), 1)
+
+
 @contextmanager
 def _opencv_on_one_thread():
     """The tracker is one core by design; OpenCV's thread pool on its small regions (the blob
@@ -123,7 +142,8 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
 
     Tracking starts at ``key_index`` (the model's key frame, where the model's own pose is the
     answer) and runs forward to the end, then backward to the start; re-placed limbs are tracked
-    back (:mod:`.retrace`), and the arms also from both ends inward (:mod:`.twoway`). ``frames`` restricts the
+    back (:mod:`.retrace`), and the near arm (a runner: the whole body) also from both ends inward
+    (:mod:`.twoway`). ``frames`` restricts the
     work to a subset (the rest are NaN), e.g. for the slow mode.
     """
     with _opencv_on_one_thread():
@@ -176,8 +196,11 @@ def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, f
         run(i)
     if isinstance(eng, Tracker) and eng.p.retrace and frames is None:
         _retrace(eng, sils, valid_of, k, replaced, root, theta, stats, obj, cpu)
-    if isinstance(eng, Tracker) and eng.two_way_tops() and frames is None:
-        _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu)
+    if isinstance(eng, Tracker) and frames is None:
+        if eng.p.two_way == "body":
+            _two_way_body(eng, sils, valid_of, k, root, theta, stats, obj, cpu)
+        elif eng.two_way_tops():
+            _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu)
     if frames is not None:
         drop = np.array([i not in todo for i in range(F)])
         theta[drop] = np.nan

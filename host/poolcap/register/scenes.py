@@ -113,10 +113,13 @@ def segmented_scene(profile: str, *, seconds: float = 2.0, size=(640, 360), seed
         valid = np.ones((len(keep), h, w), bool)
     true_mask = np.array([cv2.resize(truths[i]["mask"].astype(np.uint8), size, interpolation=cv2.INTER_AREA) > 0
                           for i in keep])
+    from ..synth.truth import to_processing_px
+
+    def scaled(key):  # render pixels -> processing pixels
+        return to_processing_px(np.array([truths[i][key] for i in keep], float), k)
+
     return Scene(profile=profile, fps=fps, sil=sil[keep], valid=valid, true_mask=true_mask, angles=ang,
-                 root_uv=np.array([truths[i]["root_uv"] for i in keep]) * k,
-                 proximal=np.array([truths[i]["proximal_uv"] for i in keep]) * k,
-                 distal=np.array([truths[i]["distal_uv"] for i in keep]) * k,
+                 root_uv=scaled("root_uv"), proximal=scaled("proximal_uv"), distal=scaled("distal_uv"),
                  above_water=np.array([truths[i]["above_water"] for i in keep]),
                  occluded=np.array([truths[i]["occluded"] for i in keep]),
                  height_px=cfg.height_px_eff * k, names=list(names))

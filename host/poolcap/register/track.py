@@ -56,6 +56,14 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 # 1.21°; jog hip 1.37 -> 1.23°; a runner has 8 segments, so it costs less than front crawl's two.
 # Front crawl and butterfly stay at two (the 120 frames/s target is on front crawl).
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
+# What is tracked the other way in time too (twoway.py), per profile. A runner's pelvis is a short,
+# wide segment hidden between the trunk and the thighs: eq. 7 is nearly flat in its angle, and
+# where the tracker settles depends on the frames before (sprint hip errors from three key frames
+# correlated 0.05-0.23 with each other), so the whole body tracked both ways and averaged halves
+# that: sprint hip ICC 0.922 -> 0.957 at twice the CPU. Swimmers keep the near arm alone (the 120
+# frames/s target is on front crawl; there the whole body measured trunk 0.93 -> 0.70°, near
+# forearm 1.76 -> 1.24° RMSE on one rendering, at ~85 instead of ~160 frames/s).
+TWO_WAY = {"front_crawl": "near_arm", "butterfly": "near_arm", "running": "body"}
 # On where the model's legs are the profile's capsules (22 December 2026, TrackParams.knee_exchange
 # None), off for legs split from the key frame's silhouette. The numbers below were all with
 # silhouette-split legs on the recordings, where the near and far legs' models differ; with the
@@ -140,8 +148,9 @@ class TrackParams:
     retrace_max_frames: int = 60  # ... at most this far
     retrace_gain_px: float = 3.0  # ... its angles kept where eq. 7 drops by this much
     retrace_misses: int = 3  # ... until this many frames in a row gain nothing
-    two_way: str = "near_arm"  # these limbs tracked the other way in time too (twoway.py): "near_arm"
-    # (the one in front of the body), "arms", "limbs" (legs too) or "off"
+    two_way: str | None = None  # these limbs tracked the other way in time too (twoway.py): "near_arm"
+    # (the one in front of the body), "arms", "limbs" (legs too), "body" (the whole body, every
+    # frame's mean pose where the two agree) or "off"; None = the profile's (TWO_WAY)
     two_way_agree_deg: float = TWO_WAY_AGREE_DEG  # ... within this; further apart, the one eq. 7 prefers
     two_way_gain_px: float = TWO_WAY_GAIN_PX  # ... by this much (else the main track)
 
@@ -194,6 +203,8 @@ class Tracker:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
         if self.p.sweeps is None:
             self.p = replace(self.p, sweeps=SWEEPS.get(rig.prof.name, 2))
+        if self.p.two_way is None:
+            self.p = replace(self.p, two_way=TWO_WAY.get(rig.prof.name, "near_arm"))
         # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
         # cover is scanned clear several times a frame: half of int16's bytes)
         self.cover = np.zeros(self.shape, np.int8)
@@ -263,7 +274,8 @@ class Tracker:
         (``TrackParams.two_way``)."""
         which = self.p.two_way
         pick = {"near_arm": lambda t: t in self._arm_tops and self.rig.in_front(t),
-                "arms": lambda t: t in self._arm_tops, "limbs": lambda t: True, "off": lambda t: False}
+                "arms": lambda t: t in self._arm_tops, "limbs": lambda t: True, "body": lambda t: True,
+                "off": lambda t: False}
         if which not in pick:
             raise UserError(f"register: two_way = {which!r} is not a choice: use one of {', '.join(map(repr, pick))}")
         return [t for t in self._limb_tops if pick[which](t)]

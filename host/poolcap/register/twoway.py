@@ -54,6 +54,10 @@ import numpy as np
 
 AGREE_DEG = 15.0
 GAIN_PX = 15.0  # as the lost-limb search's recover_gain_px
+# The whole body tracked both ways (``two_way = "body"``, a runner's default): a frame takes the mean
+# of the two poses only where the two roots are also this close, as a share of the athlete's
+# height (a few pixels: two poses agreeing in every angle but placed apart are not one pose).
+AGREE_HEIGHT_SHARE = 0.03
 
 
 def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, key: int, tops) -> np.ndarray:
@@ -125,3 +129,34 @@ def average_where_agreeing(theta: np.ndarray, other: np.ndarray, agree_deg: floa
     d = other - theta
     agree = np.isfinite(d) & (np.abs(d) < agree_deg)
     return np.where(agree, theta + 0.5 * np.where(agree, d, 0.0), theta)
+
+
+def body_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, key: int):
+    """The whole body tracked from the sequence's ends toward frame ``key`` (every frame's full
+    search, :meth:`.track.Tracker.step`), starting from the main track's pose at each end; returns
+    the roots (F, 2) and angles (F, S), the main track's where nothing was tracked (the key frame,
+    and beyond a frame without a pose)."""
+    F = len(theta)
+    out_root, out = np.array(root, float), np.array(theta, float)
+    for start, step in ((F - 1, -1), (0, 1)):
+        if start == key or not (np.all(np.isfinite(theta[start])) and np.all(np.isfinite(root[start]))):
+            continue
+        eng.reset(root[start], theta[start])
+        for i in range(start + step, key, step):
+            if not (np.all(np.isfinite(theta[i])) and np.all(np.isfinite(root[i]))):
+                break
+            res = eng.step(sils[i], valid_of(i))
+            out_root[i], out[i] = res.root_uv, res.theta
+    return out_root, out
+
+
+def average_body_where_agreeing(root, theta, other_root, other, agree_deg: float, agree_px: float):
+    """Per frame the mean pose of the two tracks where every angle agrees within ``agree_deg`` and
+    the roots within ``agree_px``; else the main track's pose. Returns (root, theta, which frames)."""
+    d = np.abs(other - theta)
+    agree = np.all(np.isfinite(d) & (d < agree_deg), axis=1)
+    agree &= np.all(np.isfinite(other_root), axis=1) & (np.hypot(*(other_root - root).T) < agree_px)
+    root_out, theta_out = np.array(root, float), np.array(theta, float)
+    root_out[agree] = 0.5 * (root[agree] + other_root[agree])
+    theta_out[agree] = 0.5 * (theta[agree] + other[agree])
+    return root_out, theta_out, agree

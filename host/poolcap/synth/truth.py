@@ -168,6 +168,18 @@ class TruthWriter:
         self._tmp.unlink(missing_ok=True)
 
 
+def to_processing_px(uv: np.ndarray, k: float) -> np.ndarray:
+    """Render-size pixel coordinates at the processing size, ``k`` times smaller or larger.
+
+    Pixel centres sit at whole coordinates (OpenCV's drawing and resizing agree on that), so a
+    pixel of the halved image is the mean of render pixels 2i and 2i + 1 and its centre is at
+    render coordinate 2i + 0.5: u' = (u + 0.5) k - 0.5. Scaling by k alone put every truth joint a
+    quarter pixel right of and below its silhouette, and a model clicked at those joints (the
+    bench's, the demo's) a quarter pixel off its own key frame.
+    """
+    return (np.asarray(uv, float) + 0.5) * k - 0.5
+
+
 def load(path: os.PathLike | str) -> Truth:
     """Read a ``.truth.npz`` written by ``poolcap synth``."""
     path = Path(path)
