@@ -104,7 +104,14 @@ def split_silhouette(prof: body.Profile, silhouette: np.ndarray, prox: np.ndarra
 
 def capsule_masks(prof: body.Profile, prox: np.ndarray, dist: np.ndarray, height_px: float,
                   shape: tuple[int, int]) -> list[np.ndarray]:
-    """Every segment drawn as the profile's tapered capsule between its joints (``body.py``)."""
+    """Every segment drawn as the profile's tapered capsule between its joints (``body.py``).
+
+    OpenCV's fill takes every pixel the outline touches, ~0.4 px fatter all round than the capsule
+    (a runner's foot at 180 px tall: 14 % more pixels). Tried (25 December 2026): only the pixels
+    the capsule covers half of (drawn 4x finer and averaged), nearer a camera's silhouette; on the
+    bench's renderings worse (three front crawl: hip 1.45-1.52 -> 1.55-1.83°, thighs 0.67-0.93 ->
+    1.03-1.13°; two butterfly: hip 2.21 / 2.22 -> 2.46 / 2.45°), the feet better (butterfly 2.66 /
+    1.76 -> 0.76 / 1.21°): the tracker's settings were found with these shapes."""
     import cv2
 
     out = []

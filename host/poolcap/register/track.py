@@ -42,6 +42,12 @@ from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 # some 15°; a runner's pelvis tilts by ~10° over a stride, and beside the long head-arms-trunk
 # the silhouette shows it well: any stiffness there measured worse (jog and sprint: hip 2.7 and
 # 11.9° RMSE at 1.0, 2.1 and 3.2° free). Measured on rendered scenes (make bench-register).
+# It pulls toward the key frame's angle, and in butterfly that biases the hip: the bench's key frame
+# bends the waist by 11.7° where the stroke's mean is 4.5° (hip +1.7°, trunk -0.6° mean error on
+# three renderings). Pulling toward the mean of the angles tracked so far (the last 150 or 300
+# frames) took the bias away but flattened the body wave about its mean instead: hip RMSE 2.21 /
+# 2.22 / 2.24 -> 2.08 / 1.76 / 1.95°, ICC 0.965 / 0.961 / 0.958 -> 0.926 / 0.941 / 0.925; softer
+# (0.1-0.2) or toward the last frame's angle, worse still (ICC 0.79-0.95). Not kept.
 WAIST = {"front_crawl": 3.0, "butterfly": 0.3, "running": 0.0}
 # How far an elbow slides (the hand held) in a frame's first sweep, per profile. Butterfly's arms
 # are both in view and bend in step: +-10° undoes the elbow bent where the arm is straight (6
@@ -58,11 +64,16 @@ COUPLED = {"front_crawl": 1.0, "butterfly": 10.0, "running": 1.0}
 SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # What is tracked the other way in time too (twoway.py), per profile. A runner's pelvis is a short,
 # wide segment hidden between the trunk and the thighs: eq. 7 is nearly flat in its angle, and
-# where the tracker settles depends on the frames before (sprint hip errors from three key frames
-# correlated 0.05-0.23 with each other), so the whole body tracked both ways and averaged halves
-# that: sprint hip ICC 0.922 -> 0.957 at twice the CPU. Swimmers keep the near arm alone (the 120
-# frames/s target is on front crawl; there the whole body measured trunk 0.93 -> 0.70°, near
-# forearm 1.76 -> 1.24° RMSE on one rendering, at ~85 instead of ~160 frames/s).
+# where the tracker settles in that valley depends on the frames before (sprint hip errors with
+# the model's key frame at the start, the middle or the end correlated 0.05-0.23 with each other).
+# So a runner's whole body is tracked both ways and each frame takes the mean pose: three sprint
+# renderings (a throw-away loop over register_sequence and the bench's finishing), near arm ->
+# body: hip RMSE 2.23 / 1.99 / 1.80 -> 1.61 / 1.28 / 1.55°, ICC 0.863 / 0.875 / 0.898 -> 0.940 /
+# 0.959 / 0.934, hat, thighs and shanks better on all three (shank_l 1.17 / 1.36 / 1.16 -> 0.84 /
+# 0.90 / 0.83°); jog hip 1.38 -> 1.04° (ICC 0.884 -> 0.943). It doubles a runner's CPU (~230 ->
+# ~115 frames/s). Swimmers keep the near arm alone: the 120 frames/s target is on front crawl, and
+# there the whole body (one rendering, before the truth's quarter-pixel fix: trunk 0.93 -> 0.70°,
+# near forearm 1.76 -> 1.24°) would read ~85.
 TWO_WAY = {"front_crawl": "near_arm", "butterfly": "near_arm", "running": "body"}
 # On where the model's legs are the profile's capsules (22 December 2026, TrackParams.knee_exchange
 # None), off for legs split from the key frame's silhouette. The numbers below were all with
