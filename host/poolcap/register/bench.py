@@ -4,7 +4,7 @@ Scenes (``poolcap synth``, segmented as the device would, :mod:`.scenes`): front
 butterfly with bubbles, motion blur and the surface hiding what is above it, each rendered with
 nine seeds (``--seeds``; the table pools them: mean RMSE with its range, lowest ICC; with three
 the near forearm's mean moved by ±0.3° from one set of renderings to the next); running from the Dorn
-2012 jog and sprint motions (OpenSim .mot). The model comes from joint positions clicked on
+2012 jog and sprint motions (OpenSim .mot), with the first three seeds (``RUNNING_SEEDS``). The model comes from joint positions clicked on
 the key frame (here: the truth's joints, as a careful operator would click them, with the
 profile's template shapes). Both modes run on the same frames: the default tracker on every
 frame, the thesis-faithful PSO on a contiguous stretch from the key frame (it is the baseline
@@ -90,6 +90,9 @@ def finish(reg, scene, k: int):
 
 
 OUTLIERS = True  # as the fill stage does by default
+# Running scenes rendered with this many of the seeds (sensor noise; the motion is the same): one
+# alone read the sprint's hip ICC anywhere from 0.934 to 0.959 with the same tracker.
+RUNNING_SEEDS = 3
 PAIR_LEGS = True  # as the sides stage does by default
 
 
@@ -253,7 +256,7 @@ def main(argv=None) -> int:
     for name, kw in scenes:
         prof = "running" if "motion_file" in kw else name
         runs = []
-        for seed in (seeds if prof != "running" else seeds[:1]):
+        for seed in (seeds if prof != "running" else seeds[:RUNNING_SEEDS]):
             t0 = time.time()
             sc = segmented_scene(prof, seconds=args.seconds if prof != "running" else min(args.seconds, 1.5),
                                  seed=seed, **kw)

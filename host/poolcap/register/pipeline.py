@@ -152,6 +152,19 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
 
 
 def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, frames, progress) -> Registration:
+    def valid_of(i):
+        return valids if np.ndim(valids) == 2 else valids[i]
+
+    eng, k, root, theta, stats, obj, cpu, refits = _track(sils, valid_of, model, key_index=key_index, mode=mode,
+                                                          params=params, frames=frames, progress=progress)
+    if isinstance(eng, Tracker) and frames is None and eng.p.model_phases > 1:
+        _other_phases(eng, sils, valid_of, model, k, root, theta, stats, obj, cpu, params, progress)
+    return _assemble(eng.rig, sils, valid_of, root, theta, stats, obj, cpu, refits, mode, params)
+
+
+def _track(sils, valid_of, model: Model, *, key_index, mode, params, frames, progress):
+    """One model's track over the sequence: from the key frame forward, then backward; re-placed
+    limbs tracked back, the limbs of ``two_way`` (or the whole body) the other way too."""
     rig = Rig.from_model(model)
     F = len(sils)
     shape = sils[0].shape
@@ -165,9 +178,6 @@ def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, f
     refits = np.zeros(F, int)
     todo = set(range(F)) if frames is None else set(frames)
     replaced: list[tuple[int, int]] = []  # (frame, limb) the lost-limb search re-placed
-
-    def valid_of(i):
-        return valids if np.ndim(valids) == 2 else valids[i]
 
     def run(i, first=False):
         eng.frame = i  # the faithful mode's butterfly bounds depend on the frame's phase
@@ -205,6 +215,40 @@ def _register_sequence(sils, valids, model: Model, *, key_index, mode, params, f
         drop = np.array([i not in todo for i in range(F)])
         theta[drop] = np.nan
         root[drop] = np.nan
+    return eng, k, root, theta, stats, obj, cpu, refits
+
+
+def _other_phases(eng, sils, valid_of, model, k, root, theta, stats, obj, cpu, params, progress) -> None:
+    """The model drawn again a fraction of a pixel off and tracked again (:mod:`.phases`); each
+    frame the mean pose of the tracks where they agree, its statistics and eq. 7 recomputed, the
+    other tracks' CPU added to each frame's."""
+    from .phases import shifted_models
+    from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing
+
+    one = dict(params or {}, model_phases=1)
+    roots, thetas = [root.copy()], [theta.copy()]
+    for shift, m in shifted_models(model, eng.p.model_phases):
+        _, _, r, t, _, _, c, _ = _track(sils, valid_of, m, key_index=k, mode="default", params=one, frames=None,
+                                        progress=progress)
+        roots.append(r - shift)  # back into the frame of the model as given
+        thetas.append(t)
+        cpu += c
+    if len(roots) == 1:
+        return
+    agree = np.ones(len(theta), bool)
+    for r, t in zip(roots[1:], thetas[1:]):
+        agree &= average_body_where_agreeing(root, theta, r, t, eng.p.two_way_agree_deg,
+                                             AGREE_HEIGHT_SHARE * model.height_px)[2]
+    agree[k] = False  # the key frame's pose is the model's own
+    for i in np.flatnonzero(agree):
+        root[i] = np.mean([r[i] for r in roots], axis=0)
+        theta[i] = np.mean([t[i] for t in thetas], axis=0)
+        stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])
+
+
+def _assemble(rig, sils, valid_of, root, theta, stats, obj, cpu, refits, mode, params) -> Registration:
+    F, n = theta.shape
+    shape = sils[0].shape
     prox = np.full((F, n, 2), np.nan)
     dist = np.full((F, n, 2), np.nan)
     tr = Tracker(rig, shape)

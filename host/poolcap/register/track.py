@@ -75,6 +75,10 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # there the whole body (one rendering, before the truth's quarter-pixel fix: trunk 0.93 -> 0.70°,
 # near forearm 1.76 -> 1.24°) would read ~85.
 TWO_WAY = {"front_crawl": "near_arm", "butterfly": "near_arm", "running": "body"}
+# Tracks of the model drawn at this many sub-pixel phases, averaged (phases.py), per profile: a
+# runner's pelvis is decided by where its pixels fall against the grid (sprint hip ICC 0.934-0.959
+# -> 0.969-0.973 over three renderings with two); a track each, so swimmers keep one.
+PHASES = {"front_crawl": 1, "butterfly": 1, "running": 2}
 # On where the model's legs are the profile's capsules (22 December 2026, TrackParams.knee_exchange
 # None), off for legs split from the key frame's silhouette. The numbers below were all with
 # silhouette-split legs on the recordings, where the near and far legs' models differ; with the
@@ -162,6 +166,8 @@ class TrackParams:
     two_way: str | None = None  # these limbs tracked the other way in time too (twoway.py): "near_arm"
     # (the one in front of the body), "arms", "limbs" (legs too), "body" (the whole body, every
     # frame's mean pose where the two agree) or "off"; None = the profile's (TWO_WAY)
+    model_phases: int | None = None  # the model drawn at this many sub-pixel phases, a track each,
+    # averaged (phases.py; only for capsule models); None = the profile's (PHASES)
     two_way_agree_deg: float = TWO_WAY_AGREE_DEG  # ... within this; further apart, the one eq. 7 prefers
     two_way_gain_px: float = TWO_WAY_GAIN_PX  # ... by this much (else the main track)
 
@@ -216,6 +222,8 @@ class Tracker:
             self.p = replace(self.p, sweeps=SWEEPS.get(rig.prof.name, 2))
         if self.p.two_way is None:
             self.p = replace(self.p, two_way=TWO_WAY.get(rig.prof.name, "near_arm"))
+        if self.p.model_phases is None:
+            self.p = replace(self.p, model_phases=PHASES.get(rig.prof.name, 1))
         # model points per pixel (int8: a pixel holds a few points of a few segments at most, and the
         # cover is scanned clear several times a frame: half of int16's bytes)
         self.cover = np.zeros(self.shape, np.int8)
