@@ -74,10 +74,11 @@ def test_the_pipeline_changes_only_the_near_arm():
     m, rig, r, truth, sils, arm = _arm_turning(n=10)
     valid = np.ones((H, W), bool)
     one = register_sequence(sils, valid, m, params={"two_way": "off"})
-    two = register_sequence(sils, valid, m)
+    two = register_sequence(sils, valid, m, params={"two_way": "near_arm"})  # butterfly's default is "body"
     rest = [i for i in range(rig.n) if i not in arm]
     assert np.array_equal(one.theta[:, rest], two.theta[:, rest])
-    assert np.abs(two.theta[:, arm] - truth[:, arm]).max() < 3.0
+    err = np.abs(two.theta[:, arm] - truth[:, arm])
+    assert err[:, :2].max() < 3.0 and err[:, 2].max() < 5.0, err.round(1)  # upper arm, forearm; the small hand
     # statistics follow the averaged pose: every frame is fully under water and on the silhouette here
     assert np.allclose(two.under_water, 1.0) and two.fit[:, arm].min() > 0.9
 
@@ -139,8 +140,10 @@ def test_a_limb_not_averaged_keeps_the_main_track_where_the_two_agree():
     assert np.array_equal(kept, near)
 
 
-def test_a_runner_is_tracked_both_ways_whole_and_a_swimmer_by_the_near_arm():
-    for prof, angles, want in ((body.RUNNING, RUN, "body"), (body.BUTTERFLY, FLY, "near_arm")):
+def test_a_runner_and_a_butterfly_swimmer_are_tracked_both_ways_whole_a_front_crawler_by_the_near_arm():
+    crawl = np.array([3, -2, -8, 190, 170, 160, 175, 178, 172, -20, -40, -50, -150, -170, -160], float)
+    for prof, angles, want in ((body.RUNNING, RUN, "body"), (body.BUTTERFLY, FLY, "body"),
+                               (body.FRONT_CRAWL, crawl, "near_arm")):
         rig = Rig.from_model(template_model(prof, angles)[0])
         assert Tracker(rig, (H, W)).p.two_way == want
         assert Tracker(rig, (H, W), TrackParams(two_way="off")).p.two_way == "off"

@@ -10,8 +10,8 @@ drawn finer than the pixels would give, as supersampling is to one sample: sprin
 1.28 / 1.55 -> 0.96 / 0.90 / 1.03°, ICC 0.940 / 0.959 / 0.934 -> 0.969 / 0.973 / 0.969, every other
 segment better too (hat 0.48 / 0.42 / 0.46 -> 0.21°). It costs a track per phase
 (``TrackParams.model_phases``, per profile ``track.PHASES``: a runner's two; a swimmer's one, where
-the 120 frames/s target is, and butterfly's hip bias comes from the waist's stiffness instead:
-hip 2.21 / 2.22 -> 2.47 / 2.44°).
+the 120 frames/s target is, and butterfly's hip bias came from the waist's stiffness instead:
+with the near arm both ways and the waist at 0.3, hip 2.21 / 2.22 -> 2.47 / 2.44°).
 
 Only a model whose segments are the profile's capsules (made from clicked joints with template
 shapes, or by the template fit) can be drawn again exactly at another phase; one split from a

@@ -47,8 +47,11 @@ from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 # three renderings). Pulling toward the mean of the angles tracked so far (the last 150 or 300
 # frames) took the bias away but flattened the body wave about its mean instead: hip RMSE 2.21 /
 # 2.22 / 2.24 -> 2.08 / 1.76 / 1.95°, ICC 0.965 / 0.961 / 0.958 -> 0.926 / 0.941 / 0.925; softer
-# (0.1-0.2) or toward the last frame's angle, worse still (ICC 0.79-0.95). Not kept.
-WAIST = {"front_crawl": 3.0, "butterfly": 0.3, "running": 0.0}
+# (0.1-0.2) or toward the last frame's angle, worse still (ICC 0.79-0.95). Not kept. Softer with
+# the whole body tracked both ways (TWO_WAY), whose mean stands in for the stiffness's smoothing:
+# at 0.15 hip 1.42 / 1.39 / 1.37° RMSE (mean error +0.8-1.0°), ICC 0.975 / 0.983 / 0.984, trunk 0.77 /
+# 0.78 / 0.48°; at 0.1 hip 1.48 / 1.31 / 1.48°, ICC 0.964-0.973.
+WAIST = {"front_crawl": 3.0, "butterfly": 0.15, "running": 0.0}
 # How far an elbow slides (the hand held) in a frame's first sweep, per profile. Butterfly's arms
 # are both in view and bend in step: +-10° undoes the elbow bent where the arm is straight (6
 # renderings, mean RMSE upper arm 2.22 -> 1.76°, forearm 2.83 -> 2.18°). In front crawl the far
@@ -71,10 +74,13 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # body: hip RMSE 2.23 / 1.99 / 1.80 -> 1.61 / 1.28 / 1.55°, ICC 0.863 / 0.875 / 0.898 -> 0.940 /
 # 0.959 / 0.934, hat, thighs and shanks better on all three (shank_l 1.17 / 1.36 / 1.16 -> 0.84 /
 # 0.90 / 0.83°); jog hip 1.38 -> 1.04° (ICC 0.884 -> 0.943). It doubles a runner's CPU (~230 ->
-# ~115 frames/s). Swimmers keep the near arm alone: the 120 frames/s target is on front crawl, and
+# ~115 frames/s). Front crawl keeps the near arm alone: the 120 frames/s target is on it, and
 # there the whole body (one rendering, before the truth's quarter-pixel fix: trunk 0.93 -> 0.70°,
 # near forearm 1.76 -> 1.24°) would read ~85.
-TWO_WAY = {"front_crawl": "near_arm", "butterfly": "near_arm", "running": "body"}
+# Butterfly's whole body too, so that its waist can be softer (WAIST; three renderings, near arm at
+# 0.3 -> body at 0.15: hip 2.21 / 2.22 / 2.24 -> 1.42 / 1.39 / 1.37° RMSE, ICC 0.965 / 0.961 / 0.958 ->
+# 0.975 / 0.983 / 0.984, thigh 0.58 / 0.63 / 0.58 -> 0.41 / 0.43 / 0.45°), at twice its CPU.
+TWO_WAY = {"front_crawl": "near_arm", "butterfly": "body", "running": "body"}
 # Tracks of the model drawn at this many sub-pixel phases, averaged (phases.py), per profile: a
 # runner's pelvis is decided by where its pixels fall against the grid (sprint hip ICC 0.934-0.959
 # -> 0.969-0.973 over three renderings with two); a track each, so swimmers keep one.
