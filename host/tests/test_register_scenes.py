@@ -32,13 +32,15 @@ BOUNDS = {
                     # the other way in time (register/twoway.py), 1.95 since
                     "upper_arm_r": 2.0, "forearm_r": 2.0, "hand_r": 6.0,
                     "upper_arm_l": 2.0, "forearm_l": 2.0, "hand_l": 6.0},
-    "butterfly": {"hip": 2.5, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,  # hip: target 2
-                  "upper_arm": 2.5, "forearm": 3.3, "hand": 6.0},  # target 2 / 2
+    # butterfly hip 2.5 and arms 2.5 / 3.3 until its whole body was tracked both ways with a softer waist
+    "butterfly": {"hip": 2.0, "trunk": 2.0, "head": 6.0, "thigh": 2.0, "shank": 2.0, "foot": 4.0,
+                  "upper_arm": 2.0, "forearm": 2.0, "hand": 6.0},
+    # foot_l 4.5 until the runner's model was also tracked at a second sub-pixel phase (register/phases.py)
     "running": {"hip": 2.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,
-                "foot_r": 4.0, "foot_l": 4.5},  # foot_l: target 4
+                "foot_r": 4.0, "foot_l": 4.0},
 }
 # ICC(3,1) floors below the 0.95 target (the rest must reach it where the range of motion > 10°)
-ICC_FLOOR = {"front_crawl": {"foot_r": 0.80}, "butterfly": {"hip": 0.90, "foot": 0.90}}  # butterfly foot: lost for 10 frames in one rendering
+ICC_FLOOR = {"front_crawl": {"foot_r": 0.80}, "butterfly": {"foot": 0.90}}  # butterfly foot: lost for 10 frames in one rendering
 # one rendering can lose a limb for a stretch: the swimming scenes are rendered three times
 SEEDS = {"front_crawl": (1, 2, 3), "butterfly": (1,), "running": (1,)}
 

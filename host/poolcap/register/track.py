@@ -49,9 +49,10 @@ from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 # 2.22 / 2.24 -> 2.08 / 1.76 / 1.95°, ICC 0.965 / 0.961 / 0.958 -> 0.926 / 0.941 / 0.925; softer
 # (0.1-0.2) or toward the last frame's angle, worse still (ICC 0.79-0.95). Not kept. Softer with
 # the whole body tracked both ways (TWO_WAY), whose mean stands in for the stiffness's smoothing:
-# at 0.15 hip 1.42 / 1.39 / 1.37° RMSE (mean error +0.8-1.0°), ICC 0.975 / 0.983 / 0.984, trunk 0.77 /
-# 0.78 / 0.48°; at 0.1 hip 1.48 / 1.31 / 1.48°, ICC 0.964-0.973.
-WAIST = {"front_crawl": 3.0, "butterfly": 0.15, "running": 0.0}
+# at 0.2 hip 1.71 / 1.65 / 1.50° RMSE, ICC 0.974 / 0.974 / 0.978, trunk 0.75 / 0.75 / 0.64°; at 0.15
+# hip 1.42 / 1.39 / 1.37°, ICC 0.975-0.984, but rendering 8 lost the arm for a stretch there (upper
+# arm 10.7°, forearm 8.2° RMSE; 0.9 / 1.4° at 0.2); at 0.1 hip 1.48 / 1.31 / 1.48°, ICC 0.964-0.973.
+WAIST = {"front_crawl": 3.0, "butterfly": 0.2, "running": 0.0}
 # How far an elbow slides (the hand held) in a frame's first sweep, per profile. Butterfly's arms
 # are both in view and bend in step: +-10° undoes the elbow bent where the arm is straight (6
 # renderings, mean RMSE upper arm 2.22 -> 1.76°, forearm 2.83 -> 2.18°). In front crawl the far
@@ -78,8 +79,8 @@ SWEEPS = {"front_crawl": 2, "butterfly": 2, "running": 3}
 # there the whole body (one rendering, before the truth's quarter-pixel fix: trunk 0.93 -> 0.70°,
 # near forearm 1.76 -> 1.24°) would read ~85.
 # Butterfly's whole body too, so that its waist can be softer (WAIST; three renderings, near arm at
-# 0.3 -> body at 0.15: hip 2.21 / 2.22 / 2.24 -> 1.42 / 1.39 / 1.37° RMSE, ICC 0.965 / 0.961 / 0.958 ->
-# 0.975 / 0.983 / 0.984, thigh 0.58 / 0.63 / 0.58 -> 0.41 / 0.43 / 0.45°), at twice its CPU.
+# 0.3 -> body at 0.2: hip 2.21 / 2.22 / 2.24 -> 1.71 / 1.65 / 1.50° RMSE, ICC 0.965 / 0.961 / 0.958 ->
+# 0.974 / 0.974 / 0.978), at twice its CPU.
 TWO_WAY = {"front_crawl": "near_arm", "butterfly": "body", "running": "body"}
 # Tracks of the model drawn at this many sub-pixel phases, averaged (phases.py), per profile: a
 # runner's pelvis is decided by where its pixels fall against the grid (sprint hip ICC 0.934-0.959
