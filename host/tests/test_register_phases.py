@@ -70,3 +70,13 @@ def test_a_runner_is_registered_as_the_mean_of_both_phases_tracks():
     feet = [prof.index("foot_r"), prof.index("foot_l")]
     assert np.delete(err, feet, axis=1).max() < 3.0 and err[:, feet].max() < 6.0, err.round(1)
     assert both.cpu_s[1:].min() > one.cpu_s[1:].min()  # both tracks' CPU is counted
+
+
+def test_a_phase_with_a_segment_drawn_off_the_frame_is_left_out_not_an_error():
+    from dataclasses import replace
+
+    m, _ = _clicked(RUN, "template")
+    off = np.array([m.distal[:, 0].max() + 40.0, 0.0])  # every joint left of the frame: no pixels to draw
+    gone = replace(m, proximal=m.proximal - off, distal=m.distal - off)
+    assert list(shifted_models(gone, 2)) == []
+    assert len(list(shifted_models(m, 2))) == 1

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import UserError
 from ..model.model_file import Model
 
 
@@ -45,7 +46,12 @@ def shifted_models(model: Model, phases: int):
         shift = np.full(2, j / phases)
         prox, dist = model.proximal + shift, model.distal + shift
         masks = capsule_masks(prof, prox, dist, model.height_px, model.image_size)
-        m = model_from_masks(prof, masks, proximal=prox, distal=dist, height_px=model.height_px, source=model.source,
-                             key_sequence=model.key_sequence, caps=False)
+        try:
+            m = model_from_masks(prof, masks, proximal=prox, distal=dist, height_px=model.height_px,
+                                 source=model.source, key_sequence=model.key_sequence, caps=False)
+        except UserError:
+            # a segment at the frame's edge that has its few pixels at one phase and none at the
+            # other: that phase is left out, the registration stands on the others
+            continue
         m.notes = dict(model.notes)
         yield shift, m
