@@ -53,6 +53,20 @@ from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
 # hip 1.42 / 1.39 / 1.37°, ICC 0.975-0.984, but rendering 8 lost the arm for a stretch there (upper
 # arm 10.7°, forearm 8.2° RMSE; 0.9 / 1.4° at 0.2); at 0.1 hip 1.48 / 1.31 / 1.48°, ICC 0.964-0.973.
 WAIST = {"front_crawl": 3.0, "butterfly": 0.2, "running": 0.0}
+# A front crawler's waist hardly bends (1.2° SD over the bench's stroke), so there the pull is
+# toward the mean of the last 300 frames' tracked angles instead of the key frame's, which put part
+# of the key frame's bend into every frame. Ten device recordings re-analysed (make
+# bench-recordings, seeds 1-5 and 6-10, ARGS="--again F", F holding [register] waist_follow_frames),
+# key frame's -> mean: hip, trunk and head pooled RMSE better or equal on all ten (hip 1.8-2.2 ->
+# 1.4-2.0°), thighs and shanks better on seven (3.4-5.9 -> 2.2-5.0°), arms better on seven (seeds
+# 6-10 16.6 / 9.3 / 6.6 / 21.0 / 20.5 -> 7.1 / 10.6 / 4.8 / 7.8 / 12.9°), the legs' stretches
+# exchanged against the truth on seeds 6-10 five (on three) -> none, stroke rate 33.7-36.0 ->
+# 34.7-36.0 cycles/min (true 36). The bench's nine front crawl renderings: hip 1.46 -> 1.34°, hand_l 2.38 ->
+# 2.04°, shank_l 0.84 -> 0.71°, but near upper arm 1.55 -> 1.68°, near forearm 1.99 -> 2.02° (over its
+# 2° target; the near forearm moves by +-0.3° between sets of renderings, and with the key frame's
+# angle weighed as 60 or 120 frames of the mean it read 1.94 / 2.23°, while the recordings lost a
+# thigh and the feet for long stretches on two of ten), head 1.34 -> 1.42°, foot_l 1.86 -> 2.17°.
+WAIST_FOLLOW = {"front_crawl": 300}
 # How far an elbow slides (the hand held) in a frame's first sweep, per profile. Butterfly's arms
 # are both in view and bend in step: +-10° undoes the elbow bent where the arm is straight (6
 # renderings, mean RMSE upper arm 2.22 -> 1.76°, forearm 2.83 -> 2.18°). In front crawl the far
@@ -124,6 +138,8 @@ PHASES = {"front_crawl": 1, "butterfly": 1, "running": 2}
 class TrackParams:
     prior_px_per_deg2: float = 0.05  # pull toward the prediction (pixels of eq. 7 per deg^2)
     waist_stiffness_px_per_deg2: float | None = None  # hip against trunk; None = the profile's (WAIST)
+    waist_follow_frames: int | None = None  # ... about the mean of the last this many frames' tracked
+    # angles (0: about the key frame's); None = the profile's (WAIST_FOLLOW)
     velocity_damping: float = 0.9  # share of the last frame's angular velocity carried over
     coarse_step_deg: float = 1.5
     min_range_deg: float = 6.0
@@ -227,6 +243,8 @@ class Tracker:
             self.p = replace(self.p, coupled_range_deg=COUPLED.get(rig.prof.name, 1.0))
         if self.p.sweeps is None:
             self.p = replace(self.p, sweeps=SWEEPS.get(rig.prof.name, 2))
+        if self.p.waist_follow_frames is None:
+            self.p = replace(self.p, waist_follow_frames=WAIST_FOLLOW.get(rig.prof.name, 0))
         if self.p.two_way is None:
             self.p = replace(self.p, two_way=TWO_WAY.get(rig.prof.name, "near_arm"))
         if self.p.model_phases is None:
@@ -253,6 +271,10 @@ class Tracker:
         self._bits_rows = (0, 0)
         self.stamp_tag = 0
         self.history: list[tuple[np.ndarray, np.ndarray]] = []
+        from collections import deque
+
+        self._waist_rest = float(rig.waist_rest)  # where the waist's stiffness pulls (waist_follow_frames)
+        self._waist_seen = deque([self._waist_rest], maxlen=max(int(self.p.waist_follow_frames), 1))
         self._all = rig.order.astype(np.int64)
         self._frames = 0  # frames fitted, for the re-search back-off
         self._retry_at = np.zeros(rig.n, int)
@@ -353,7 +375,7 @@ class Tracker:
     def _prior_args(self, lam=None):
         rig, p = self.rig, self.p
         w0, w1 = rig.waist
-        return (p.prior_px_per_deg2 if lam is None else lam, rig.limited, rig.rel_min, rig.rel_max, w0, w1, rig.waist_rest,
+        return (p.prior_px_per_deg2 if lam is None else lam, rig.limited, rig.rel_min, rig.rel_max, w0, w1, self._waist_rest,
                 p.waist_stiffness_px_per_deg2)
 
     def _check_tags(self):
@@ -776,6 +798,10 @@ class Tracker:
             t_prev[self._velocity_reset] = res.theta[self._velocity_reset]
             self.history[-1] = (r_prev, t_prev)
         self.history.append((res.root_uv, res.theta))
+        if self.p.waist_follow_frames > 0:
+            w0, w1 = self.rig.waist
+            self._waist_seen.append(float(res.theta[w0] - res.theta[w1]))
+            self._waist_rest = float(np.mean(self._waist_seen))
         if len(self.history) > 3:
             self.history.pop(0)
         return res
