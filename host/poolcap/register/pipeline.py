@@ -142,7 +142,8 @@ def register_sequence(sils, valids, model: Model, *, key_index: int = 0, mode: s
 
     Tracking starts at ``key_index`` (the model's key frame, where the model's own pose is the
     answer) and runs forward to the end, then backward to the start; re-placed limbs are tracked
-    back (:mod:`.retrace`), and the near arm (a runner: the whole body) also from both ends inward
+    back (:mod:`.retrace`), and the near arm (a runner or a butterfly swimmer: the whole body; a
+    runner at two sub-pixel phases of the model, :mod:`.phases`) also from both ends inward
     (:mod:`.twoway`). ``frames`` restricts the
     work to a subset (the rest are NaN), e.g. for the slow mode.
     """
