@@ -190,3 +190,15 @@ def test_a_segment_hidden_at_the_key_frame_takes_the_other_sides_shape():
     assert abs(len(whole.points[fl]) / len(whole.points[fr]) - 1) < 0.1
     with pytest.raises(UserError, match="forearm_l"):
         model_from_masks(prof, masks, complete=False, **kw)
+
+
+def test_capsule_shapes_are_the_template_makers_not_a_split_silhouette():
+    from dataclasses import replace
+
+    prof = body.RUNNING
+    _, chain, h = pose(prof)
+    m = from_label_image(label_image(prof, chain, h), prof.name)
+    assert replace(m, notes={"shapes": "template"}).capsule_shapes
+    assert not replace(m, notes={"shapes": "silhouette"}).capsule_shapes
+    assert replace(m, source="template", notes={}).capsule_shapes
+    assert not replace(m, source="labels", notes={}).capsule_shapes

@@ -65,6 +65,13 @@ class Model:
         return body.profile(self.profile)
 
     @property
+    def capsule_shapes(self) -> bool:
+        """Whether every segment is its profile's capsule between its joints (made from clicked
+        joints with template shapes, or by the template fit): like limbs have like shapes, and the
+        model can be drawn again anywhere."""
+        return self.notes.get("shapes") == "template" or self.source == "template"
+
+    @property
     def names(self) -> list[str]:
         return self.prof.names
 

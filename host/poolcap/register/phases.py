@@ -27,11 +27,6 @@ from ..errors import UserError
 from ..model.model_file import Model
 
 
-def drawn_from_capsules(model: Model) -> bool:
-    """Whether every segment of ``model`` is its profile's capsule between its joints."""
-    return model.notes.get("shapes") == "template" or model.source == "template"
-
-
 def shifted_models(model: Model, phases: int):
     """``(shift, model)`` for each phase after the first: the same capsules drawn ``shift`` (u, v)
     pixels off, ``j / phases`` of a pixel both ways for phase ``j``. Nothing for a model that is
@@ -39,7 +34,7 @@ def shifted_models(model: Model, phases: int):
     from ..model.joints import capsule_masks
     from ..model.labels import model_from_masks
 
-    if phases < 2 or not drawn_from_capsules(model):
+    if phases < 2 or not model.capsule_shapes:
         return
     prof = model.prof
     for j in range(1, int(phases)):

@@ -224,7 +224,7 @@ def _other_phases(eng, sils, valid_of, model, k, root, theta, stats, obj, cpu, p
     frame the mean pose of the tracks where they agree, its statistics and eq. 7 recomputed, the
     other tracks' CPU added to each frame's."""
     from .phases import shifted_models
-    from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing
+    from .twoway import AGREE_HEIGHT_SHARE, poses_agree
 
     one = dict(params or {}, model_phases=1)
     roots, thetas = [root.copy()], [theta.copy()]
@@ -238,8 +238,7 @@ def _other_phases(eng, sils, valid_of, model, k, root, theta, stats, obj, cpu, p
         return
     agree = np.ones(len(theta), bool)
     for r, t in zip(roots[1:], thetas[1:]):
-        agree &= average_body_where_agreeing(root, theta, r, t, eng.p.two_way_agree_deg,
-                                             AGREE_HEIGHT_SHARE * model.height_px)[2]
+        agree &= poses_agree(root, theta, r, t, eng.p.two_way_agree_deg, AGREE_HEIGHT_SHARE * model.height_px)
     agree[k] = False  # the key frame's pose is the model's own
     for i in np.flatnonzero(agree):
         root[i] = np.mean([r[i] for r in roots], axis=0)

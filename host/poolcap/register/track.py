@@ -25,6 +25,7 @@ silhouette, and not covered by other segments; :mod:`.results` turns them into f
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -271,9 +272,10 @@ class Tracker:
         self._bits_rows = (0, 0)
         self.stamp_tag = 0
         self.history: list[tuple[np.ndarray, np.ndarray]] = []
-        from collections import deque
-
-        self._waist_rest = float(rig.waist_rest)  # where the waist's stiffness pulls (waist_follow_frames)
+        # where the waist's stiffness pulls (waist_follow_frames): the mean of the last frames this
+        # tracker fitted, in whichever direction; the pipeline's backward half starts with the
+        # forward half's mean, nearer the stroke's than the key frame's bend
+        self._waist_rest = float(rig.waist_rest)
         self._waist_seen = deque([self._waist_rest], maxlen=max(int(self.p.waist_follow_frames), 1))
         self._all = rig.order.astype(np.int64)
         self._frames = 0  # frames fitted, for the re-search back-off
@@ -305,7 +307,7 @@ class Tracker:
         self._thighs = leg_pair(rig)
         # legs exchanged only where they are alike: template capsules (see SWEEPS)
         self._knee_exchange = (self.p.knee_exchange if self.p.knee_exchange is not None
-                               else rig.model.notes.get("shapes") == "template" or rig.model.source == "template")
+                               else rig.model.capsule_shapes)
         self._leg_segments = np.array([] if self._thighs is None else
                                       [int(m) for t in self._thighs for m in rig.subtrees[t]], np.int64)
         self._leg_points = int(sum(rig.off[m + 1] - rig.off[m] for m in self._leg_segments))

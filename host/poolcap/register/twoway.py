@@ -150,12 +150,18 @@ def body_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, key
     return out_root, out
 
 
-def average_body_where_agreeing(root, theta, other_root, other, agree_deg: float, agree_px: float):
-    """Per frame the mean pose of the two tracks where every angle agrees within ``agree_deg`` and
-    the roots within ``agree_px``; else the main track's pose. Returns (root, theta, which frames)."""
+def poses_agree(root, theta, other_root, other, agree_deg: float, agree_px: float) -> np.ndarray:
+    """(F,) where every angle of the two tracks agrees within ``agree_deg`` and the roots within
+    ``agree_px``."""
     d = np.abs(other - theta)
     agree = np.all(np.isfinite(d) & (d < agree_deg), axis=1)
-    agree &= np.all(np.isfinite(other_root), axis=1) & (np.hypot(*(other_root - root).T) < agree_px)
+    return agree & np.all(np.isfinite(other_root), axis=1) & (np.hypot(*(other_root - root).T) < agree_px)
+
+
+def average_body_where_agreeing(root, theta, other_root, other, agree_deg: float, agree_px: float):
+    """Per frame the mean pose of the two tracks where they agree (:func:`poses_agree`); else the
+    main track's pose. Returns (root, theta, which frames)."""
+    agree = poses_agree(root, theta, other_root, other, agree_deg, agree_px)
     root_out, theta_out = np.array(root, float), np.array(theta, float)
     root_out[agree] = 0.5 * (root[agree] + other_root[agree])
     theta_out[agree] = 0.5 * (theta[agree] + other[agree])
