@@ -102,6 +102,29 @@ def test_where_the_tracks_disagree_the_limb_comes_whole_from_the_one_eq7_prefers
     assert np.array_equal(out, truth)
 
 
+def test_a_mean_that_fits_worse_than_one_of_the_tracks_gives_way_to_that_track():
+    # the main track 10° off, the other way right: within the agreement, but their mean is 5° off
+    # the arm's pixels, and eq. 7 says so
+    from poolcap.register.twoway import combine
+
+    m, rig, r, truth, sils, arm = _arm_turning(n=8)
+    valid = np.ones((H, W), bool)
+    off = truth.copy()
+    off[2:6, arm] += 10.0
+    tr = Tracker(rig, (H, W))
+    root = np.repeat(np.asarray(r, float)[None], len(truth), 0)
+    args = (tr, sils, lambda i: valid, root, off, truth, tr.two_way_tops())
+    out = combine(*args)
+    assert np.array_equal(out[2:6, arm], truth[2:6, arm])
+    assert np.array_equal(out, truth)  # elsewhere the two tracks are one
+    kept_mean = combine(*args, mean_margin_px=None)
+    assert np.allclose(kept_mean[2:6, arm], truth[2:6, arm] + 5.0)
+    # a margin wider than what the 5° cost keeps the mean too
+    e_mean, e_right = tr.objectives(sils[3], valid, r, kept_mean[3], truth[3])
+    assert e_mean > e_right
+    assert np.allclose(combine(*args, mean_margin_px=e_mean - e_right + 1.0)[3, arm], truth[3, arm] + 5.0)
+
+
 def test_an_arm_above_the_surface_is_not_chosen_by_eq7():
     # eq. 7 counts nothing above the surface: an arm there is no evidence against one that is
     # under water, however little of either the silhouette shows
@@ -134,7 +157,7 @@ def test_a_limb_not_averaged_keeps_the_main_track_where_the_two_agree():
     near[:, arm] += 4.0  # within the agreement: a lag, not a loss
     valid_of = lambda i: np.ones((H, W), bool)
     tops = tr.two_way_tops()
-    averaged = combine(tr, sils, valid_of, root, near, truth, tops)
+    averaged = combine(tr, sils, valid_of, root, near, truth, tops, mean_margin_px=None)  # the mean as it is
     assert np.allclose(averaged[:, arm], truth[:, arm] + 2.0)
     kept = combine(tr, sils, valid_of, root, near, truth, tops, averaged=[])
     assert np.array_equal(kept, near)

@@ -93,7 +93,7 @@ def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
     # a lag to cancel only in front of the body: a far limb inside the outline is hidden there
     averaged = [t for t in tops if eng.rig.in_front(t)]
     mixed = combine(eng, sils, valid_of, root, theta, other, tops, eng.p.two_way_agree_deg, eng.p.two_way_gain_px,
-                    averaged=averaged)
+                    averaged=averaged, mean_margin_px=eng.p.two_way_mean_margin_px)
     for i in np.flatnonzero(np.any(mixed != theta, axis=1)):
         theta[i] = mixed[i]
         stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])

@@ -35,7 +35,7 @@ from . import kernels as K
 from . import search as S
 from .knees import exchanged_knees, leg_pair
 from .rig import Rig
-from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX
+from .twoway import AGREE_DEG as TWO_WAY_AGREE_DEG, GAIN_PX as TWO_WAY_GAIN_PX, MEAN_MARGIN_PX as TWO_WAY_MEAN_MARGIN_PX
 
 
 # How stiff the waist is by default, per profile (pixels of eq. 7 per deg^2 of hip-trunk angle
@@ -194,6 +194,8 @@ class TrackParams:
     # averaged (phases.py; only for capsule models); None = the profile's (PHASES)
     two_way_agree_deg: float = TWO_WAY_AGREE_DEG  # ... within this; further apart, the one eq. 7 prefers
     two_way_gain_px: float = TWO_WAY_GAIN_PX  # ... by this much (else the main track)
+    two_way_mean_margin_px: float | None = TWO_WAY_MEAN_MARGIN_PX  # where they agree, the mean unless
+    # eq. 7 prefers one of the two by more than this (twoway.MEAN_MARGIN_PX; None: the mean)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrackParams":

@@ -54,6 +54,15 @@ import numpy as np
 
 AGREE_DEG = 15.0
 GAIN_PX = 15.0  # as the lost-limb search's recover_gain_px
+# Where the two tracks agree, their mean is kept unless eq. 7 of the limb at the mean is worse by
+# more than this (pixels) than at one of the two tracks, which then gives the limb whole. The mean
+# of two poses is no fit of its own: where one track erred by 10° and the other by 1°, the mean
+# erred by 5° and left a forearm hanging below the body off its pixels (frame 90 of the third
+# rendering: eq. 7 999 px at the mean, 819 at the main track). Nine front crawl renderings, mean
+# RMSE, mean alone -> this at 60 / 30 / 15 / 0 px: near forearm 2.02 -> 1.93 / 1.88 / 1.84 /
+# 1.82°, near upper arm 1.68 -> 1.66 / 1.57 / 1.57 / 1.57°, near hand 4.46 -> 4.43 / 4.39 / 4.26 /
+# 3.93°; nothing else changes (only the near arm is averaged).
+MEAN_MARGIN_PX = 0.0
 # The whole body tracked both ways (``two_way = "body"``, a runner's default): a frame takes the mean
 # of the two poses only where the two roots are also this close, as a share of the athlete's
 # height (a few pixels: two poses agreeing in every angle but placed apart are not one pose).
@@ -88,11 +97,14 @@ def limbs_other_way(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, ke
 
 
 def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.ndarray, tops,
-            agree_deg: float = AGREE_DEG, gain_px: float = GAIN_PX, averaged=None) -> np.ndarray:
+            agree_deg: float = AGREE_DEG, gain_px: float = GAIN_PX, averaged=None,
+            mean_margin_px: float | None = MEAN_MARGIN_PX) -> np.ndarray:
     """The registration from the main track ``theta`` and the other-way one ``other`` (F, S) of
     the limbs ``tops``. For the limbs in ``averaged`` (default: all of them), each segment's mean
     where the two agree within ``agree_deg`` (:func:`average_where_agreeing`); the others keep the
-    main track there. Where a limb's two tracks disagree more, one of them lost it, and the limb
+    main track there, and a limb whose mean fits worse by eq. 7 than one of the two tracks by more
+    than ``mean_margin_px`` comes whole from that track (:func:`mean_only_where_it_fits`; None:
+    the mean stays). Where a limb's two tracks disagree more, one of them lost it, and the limb
     is taken whole from the other-way track if eq. 7 prefers it by ``gain_px``, both poses have
     the limb mostly under water (above it eq. 7 counts nothing: an arm in the air costs what one
     over the trunk does) and it does not lie on the other arm (as :mod:`.retrace` refuses); else
@@ -120,7 +132,31 @@ def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.
                 continue
             if not eng.lies_on_partner(sils[i], valid_of(i), root[i], x, top):
                 out[i, limb] = other[i, limb]
+    if mean_margin_px is not None:
+        for top in averaged:
+            mean_only_where_it_fits(eng, sils, valid_of, root, theta, other, out, top, mean_margin_px)
     return out
+
+
+def mean_only_where_it_fits(eng, sils, valid_of, root, theta, other, out, top: int, margin_px: float) -> int:
+    """In ``out`` (F, S, changed in place), the limb ``top`` where it holds the two tracks' mean:
+    replaced by the main track's (``theta``) or the other-way track's limb where eq. 7 at the mean
+    exceeds the better of theirs by more than ``margin_px`` (ties keep the main track). Returns
+    how many frames changed."""
+    limb = np.array(sorted(int(m) for m in eng.rig.subtrees[top]))
+    changed = 0
+    for i in range(len(theta)):
+        mean_limb = out[i, limb]
+        if (not np.all(np.isfinite(mean_limb)) or not np.all(np.isfinite(other[i, limb]))
+                or np.array_equal(mean_limb, theta[i, limb]) or np.array_equal(mean_limb, other[i, limb])):
+            continue  # not a mean here
+        main, alt, mean = theta[i].copy(), theta[i].copy(), theta[i].copy()
+        alt[limb], mean[limb] = other[i, limb], mean_limb
+        e_main, e_alt, e_mean = eng.objectives(sils[i], valid_of(i), root[i], main, alt, mean)
+        if e_mean > min(e_main, e_alt) + margin_px:
+            out[i, limb] = (main if e_main <= e_alt else alt)[limb]
+            changed += 1
+    return changed
 
 
 def average_where_agreeing(theta: np.ndarray, other: np.ndarray, agree_deg: float = AGREE_DEG) -> np.ndarray:
