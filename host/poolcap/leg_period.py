@@ -15,7 +15,8 @@ the whole recording, the disagreement of every frame with the frame one period e
 relabelled) plus a price for every change (``margin_deg`` per frame of a cycle: a change must
 pay for itself), with the key frame's interval kept (its labels are given); a Viterbi pass over
 the intervals, remembering the choices a period back, finds it exactly. Each level (thighs,
-shanks, feet) is relabelled on its own angles. Nothing is changed where the legs do not repeat:
+shanks, feet) is relabelled on its own angles, the feet starting from their shanks' new labels
+(``FOLLOW_PARENT``: a foot hangs from its shank). Nothing is changed where the legs do not repeat:
 no period found, or, with the new labels, the legs' autocorrelation at the period under
 ``min_autocorrelation`` (checked after the choice: exchanged stretches themselves pull it down,
 0.49 before and 0.8-0.9 after on one recording).
@@ -49,13 +50,36 @@ MARGIN_DEG = 1.0
 NEAR_DEG = 20.0  # segments this close may have bounced
 UNSEEN_WEIGHT = 0.3
 MAX_STATES = 1 << 12
+# Levels that start from the exchanges the level above was given (a foot hangs from its shank:
+# where the registration let a leg slip to the other's place it mostly slipped whole), their own
+# period then choosing from there, free to change back where the level above changed as well as
+# where they meet, at PARENT_PRICE_DEG a frame for each frame they depart from the level above.
+# Why: a foot's own period is weak (feet skim the surface), and which of two labellings it keeps
+# was decided by the few frames of the key frame's interval. On one of ten device recordings
+# (make bench-recordings SEEDS="1 ... 10" ARGS="--again ...", 25 December) the tracker had
+# exchanged the feet two frames from the key frame, and each foot was relabelled the wrong way
+# round for the whole recording (RMSE 36.1 / 35.2°). Feet following their shanks, against each
+# level on its own, at a price of 1 / 3 / 10° a frame: that recording 10.4 / 8.8° at any price;
+# feet mean RMSE over the ten 10.3 -> 7.8 / 7.7 / 9.5°; stretches of 10 frames or more with the feet
+# exchanged against the truth 14 on three recordings -> 2 / 1 / 6; at 3°, besides that one: one
+# better (9.5 / 5.9 -> 9.0 / 3.6°), two mixed (9.5 / 5.9 -> 9.3 / 7.0°; 8.5 / 12.3 -> 13.6 / 9.4°,
+# its exchanged stretch moved), six within 0.2°; nothing but the feet changed. Following without changing back where the level
+# above changed (no price) left the feet of a cleanly mended leg exchanged wherever their own
+# crossing was not their shanks' (test_leg_period.py). The shanks following the thighs too was
+# worse (feet 17.5° on one). The bench's renderings: no change.
+FOLLOW_PARENT: tuple = (2,)
+PARENT_PRICE_DEG = 3.0
 
 
 def relabel_by_period(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *, key_index: int, fps: float,
                       levels: tuple = (0, 1, 2), margin_deg: float = MARGIN_DEG, near_deg: float = NEAR_DEG,
-                      min_autocorrelation: float = MIN_AUTOCORRELATION) -> tuple[np.ndarray, np.ndarray]:
+                      min_autocorrelation: float = MIN_AUTOCORRELATION,
+                      follow_parent: tuple = FOLLOW_PARENT,
+                      parent_price_deg: float = PARENT_PRICE_DEG) -> tuple[np.ndarray, np.ndarray]:
     """Relabel the legs' segments at ``levels`` (0: thighs, 1: shanks, 2: feet) where the kick's period
-    says they are exchanged. Returns the angles and ``exchanged`` (F, limb pairs, max level + 1)."""
+    says they are exchanged; a level in ``follow_parent`` first takes the exchanges made a level
+    up (see FOLLOW_PARENT), its own period then deciding from there. Returns the angles and
+    ``exchanged`` (F, limb pairs, max level + 1)."""
     theta = np.array(theta, float)
     F = len(theta)
     pairs = limb_pairs(prof)
@@ -67,11 +91,19 @@ def relabel_by_period(theta: np.ndarray, seen: np.ndarray, prof: body.Profile, *
             if level >= min(len(R), len(L)):
                 continue
             r, l_ = R[level], L[level]
-            flip = _exchanged(theta[:, r], theta[:, l_], seen[:, r] & seen[:, l_], key_index=key_index, fps=fps,
-                              margin_deg=margin_deg, near_deg=near_deg, min_autocorrelation=min_autocorrelation)
+            inherited = out[:, k, level - 1] if level in follow_parent and level - 1 in levels else np.zeros(F, bool)
+            if inherited.any():
+                theta[inherited, r], theta[inherited, l_] = theta[inherited, l_].copy(), theta[inherited, r].copy()
+            seen_both = seen[:, r] & seen[:, l_]  # both segments, so unchanged by exchanging them
+            # the inherited labels change where the level above met, not where these segments
+            # do: they may change back there too
+            flip = _exchanged(theta[:, r], theta[:, l_], seen_both, key_index=key_index, fps=fps,
+                              margin_deg=margin_deg, near_deg=near_deg, min_autocorrelation=min_autocorrelation,
+                              extra_cuts=np.flatnonzero(np.diff(inherited.astype(np.int8))) + 1,
+                              frame_price_deg=parent_price_deg if level in follow_parent else 0.0)
             if flip.any():
                 theta[flip, r], theta[flip, l_] = theta[flip, l_].copy(), theta[flip, r].copy()
-                out[:, k, level] = flip
+            out[:, k, level] = inherited ^ flip
     return theta, out
 
 
@@ -111,7 +143,8 @@ def _strongest_peak(ac: np.ndarray, lo: int, hi: int) -> int | None:
     return lo + max(peaks, key=lambda i: seg[i]) if peaks else None
 
 
-def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorrelation) -> np.ndarray:
+def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorrelation, extra_cuts=(),
+               frame_price_deg: float = 0.0) -> np.ndarray:
     F = len(a)
     flip = np.zeros(F, bool)
     T, _ = kick_period(a, b, seen, fps)
@@ -125,7 +158,7 @@ def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorr
     w = np.where(np.isfinite(keep) & np.isfinite(swap), w, 0.0)
     keep, swap = np.nan_to_num(keep) * w, np.nan_to_num(swap) * w
     cuts = touch_points(d(a, b), near_deg, max(T // 4, 2))
-    bounds = np.array([0, *cuts, F])
+    bounds = np.unique(np.r_[0, cuts, np.asarray(extra_cuts, int), F])
     m = len(bounds) - 1
     of = np.searchsorted(bounds, np.arange(F), side="right") - 1  # frame -> interval
     j, jl = of[t], of[t - T]
@@ -139,7 +172,7 @@ def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorr
     np.add.at(ss, (j, j - jl), swap)
     price = margin_deg * T
     key_j = int(of[int(np.clip(key_index, 0, F - 1))])
-    choice = _viterbi(ks, ss, price, key_j)
+    choice = _viterbi(ks, ss, price, key_j, flip_cost=frame_price_deg * np.diff(bounds))
     for i in range(m):
         if choice[i]:
             flip[bounds[i]:bounds[i + 1]] = True
@@ -152,7 +185,7 @@ def _exchanged(a, b, seen, *, key_index, fps, margin_deg, near_deg, min_autocorr
     return flip
 
 
-def _viterbi(ks: np.ndarray, ss: np.ndarray, price: float, key_j: int) -> np.ndarray:
+def _viterbi(ks: np.ndarray, ss: np.ndarray, price: float, key_j: int, flip_cost=None) -> np.ndarray:
     """Each interval kept (0) or exchanged (1): the least summed disagreement plus ``price`` per
     change, interval ``key_j`` kept. ``ks[j, l]`` / ``ss[j, l]``: interval j's disagreement with
     the frames a period earlier that lie ``l`` intervals back, when both have the same / different
@@ -178,6 +211,8 @@ def _viterbi(ks: np.ndarray, ss: np.ndarray, price: float, key_j: int) -> np.nda
         new = np.minimum(v0, v1)
         arg = np.where(v1 < v0, p1, p0)
         local = np.where(same, ks[jj][None, :], ss[jj][None, :]).sum(1)
+        if flip_cost is not None:
+            local = local + flip_cost[jj] * (states & 1)
         new = new + local
         if jj == key_j:
             new[(states & 1) == 1] = np.inf

@@ -12,7 +12,7 @@ shank (:func:`poolcap.leg_pairing.pair_legs`: the kick's coordination, learnt ar
 Parameters (section ``[sides]``): ``crossings`` (true), ``crossing_near_deg`` (6.0),
 ``crossing_max_s`` (1.0: a longer exchanged stretch is left as registered, see
 :func:`poolcap.sides.untangle_crossings`), ``leg_period`` (true), ``period_levels`` ([0, 1, 2]: thighs,
-shanks, feet), ``period_margin_deg`` (1.0), ``period_near_deg`` (20.0), ``period_min_autocorrelation``
+shanks, feet), ``period_follow_parent`` ([2]: the feet start from their shanks' labels), ``period_margin_deg`` (1.0), ``period_near_deg`` (20.0), ``period_min_autocorrelation``
 (0.5; see :mod:`poolcap.leg_period`), ``pair_legs`` (true), ``velocity_weight`` (1.0), ``margin_deg`` (2.0), ``continue_deg`` (20.0: an exchange must continue
 both limbs within this per segment, see :data:`poolcap.sides.CONTINUE_DEG`).
 Outputs: ``sides.npz`` (the registration's arrays with right and left limbs relabelled where
@@ -84,14 +84,16 @@ def right_left(theta, seen_of, prof, *, key_index: int, fps: float, follow, para
     if params.get("leg_period", True):
         # stretches where a leg (or one of its segments) has the other's labels, from the kick's
         # period: a leg repeats itself a cycle later, the other is half a cycle off
-        from .leg_period import MARGIN_DEG, MIN_AUTOCORRELATION, NEAR_DEG, relabel_by_period
+        from .leg_period import FOLLOW_PARENT, MARGIN_DEG, MIN_AUTOCORRELATION, NEAR_DEG, PARENT_PRICE_DEG, relabel_by_period
 
         theta, periodic = relabel_by_period(
             theta, seen_of(theta), prof, key_index=key_index, fps=fps,
             levels=tuple(int(x) for x in params.get("period_levels", (0, 1, 2))),
             margin_deg=float(params.get("period_margin_deg", MARGIN_DEG)),
             near_deg=float(params.get("period_near_deg", NEAR_DEG)),
-            min_autocorrelation=float(params.get("period_min_autocorrelation", MIN_AUTOCORRELATION)))
+            min_autocorrelation=float(params.get("period_min_autocorrelation", MIN_AUTOCORRELATION)),
+            follow_parent=tuple(int(x) for x in params.get("period_follow_parent", FOLLOW_PARENT)),
+            parent_price_deg=float(params.get("period_parent_price_deg", PARENT_PRICE_DEG)))
         crossed = _exchanged_too(crossed, periodic, follow)
     if params.get("pair_legs", True):
         # stretches where a shank went with the other leg's thigh, or a foot with the other

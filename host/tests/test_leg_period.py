@@ -55,6 +55,26 @@ def test_a_stretch_running_to_the_end_is_put_back_and_the_key_frame_decides():
     assert ex[:a - 3, 0, 0].all() and not ex[a + 3:, 0, 0].any()
 
 
+def test_feet_too_noisy_to_repeat_follow_their_shanks():
+    # a leg exchanged whole, its feet measured so badly that their own period says nothing (a
+    # foot skimming the surface): on their own they stay exchanged; following the level above,
+    # they go back with their shanks
+    prof, truth, est = kicking_legs(n=720)
+    bad, spans = exchanged_whole(prof, truth, est, 200, 500)
+    R, L = limb_pairs(prof)[0]
+    feet = [R[2], L[2]]
+    bad[:, feet] += np.random.default_rng(1).normal(0, 10.0, (len(bad), 2))
+    seen = np.ones_like(bad, bool)
+    _, alone = relabel_by_period(bad, seen, prof, key_index=0, fps=120.0, follow_parent=())
+    assert not alone[:, 0, 2].any()
+    fixed, ex = relabel_by_period(bad, seen, prof, key_index=0, fps=120.0, follow_parent=(2,))
+    assert np.array_equal(ex[:, 0, 2], ex[:, 0, 1]) and ex[:, 0, 1].sum() > 250
+    inner = slice(max(a for a, _ in spans) + 3, min(b for _, b in spans) - 3)
+    err = np.abs(fixed[inner][:, feet] - (truth[inner][:, feet]))
+    assert np.median(err) < 10.0  # the noise's, not the other foot's half a cycle away
+    assert np.median(np.abs(bad[inner][:, feet] - truth[inner][:, feet])) > np.median(err) + 5.0
+
+
 def test_the_stage_chain_mends_a_leg_exchanged_whole():
     prof, truth, est = kicking_legs(n=720)
     bad, _ = exchanged_whole(prof, truth, est, 200, 500)
