@@ -29,7 +29,8 @@ BOUNDS = {
                     "foot_r": 4.0, "foot_l": 4.0,
                     # forearm_r: 3.64 until the fill kept the angles the
                     # silhouette pins (register/pinned.py), 2.62 until the near arm was also tracked
-                    # the other way in time (register/twoway.py), 1.95 since
+                    # the other way in time (register/twoway.py), 1.95 until the mean of the two
+                    # tracks gave way where eq. 7 prefers one of them, 1.64 since
                     "upper_arm_r": 2.0, "forearm_r": 2.0, "hand_r": 6.0,
                     "upper_arm_l": 2.0, "forearm_l": 2.0, "hand_l": 6.0},
     # butterfly hip 2.5 and arms 2.5 / 3.3 until its whole body was tracked both ways with a softer waist
@@ -39,8 +40,10 @@ BOUNDS = {
     "running": {"hip": 2.0, "hat": 2.0, "thigh_r": 2.0, "thigh_l": 2.0, "shank_r": 2.0, "shank_l": 2.0,
                 "foot_r": 4.0, "foot_l": 4.0},
 }
-# ICC(3,1) floors below the 0.95 target (the rest must reach it where the range of motion > 10°)
-ICC_FLOOR = {"front_crawl": {"foot_r": 0.80}, "butterfly": {"foot": 0.90}}  # butterfly foot: lost for 10 frames in one rendering
+# ICC(3,1) floors below the 0.95 target (the rest must reach it where the range of motion > 10°).
+# None left: front crawl foot_r had 0.80 and butterfly's foot 0.90 (lost for 10 frames in one
+# rendering); both read 0.99 on these renderings now (25 December).
+ICC_FLOOR: dict = {}
 # one rendering can lose a limb for a stretch: the swimming scenes are rendered three times
 SEEDS = {"front_crawl": (1, 2, 3), "butterfly": (1,), "running": (1,)}
 
