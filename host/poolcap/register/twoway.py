@@ -61,7 +61,10 @@ GAIN_PX = 15.0  # as the lost-limb search's recover_gain_px
 # rendering: eq. 7 999 px at the mean, 819 at the main track). Nine front crawl renderings, mean
 # RMSE, mean alone -> this at 60 / 30 / 15 / 0 px: near forearm 2.02 -> 1.93 / 1.88 / 1.84 /
 # 1.82°, near upper arm 1.68 -> 1.66 / 1.57 / 1.57 / 1.57°, near hand 4.46 -> 4.43 / 4.39 / 4.26 /
-# 3.93°; nothing else changes (only the near arm is averaged).
+# 3.93°; nothing else changes (only the near arm is averaged). At 0 px the mean gives way on most
+# frames where the two agree (182 of 199 and 149 of 167 on two renderings): what is kept is, frame
+# by frame, the track that fits, the mean only where eq. 7 cannot tell. The check costs 0.26 ms a
+# frame (3 % of the tracker's CPU), counted in the frames' time.
 MEAN_MARGIN_PX = 0.0
 # The whole body tracked both ways (``two_way = "body"``, a runner's default): a frame takes the mean
 # of the two poses only where the two roots are also this close, as a share of the athlete's
