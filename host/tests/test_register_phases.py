@@ -57,10 +57,13 @@ def test_a_runner_is_registered_as_the_mean_of_both_phases_tracks():
     sils = np.array([body.render_silhouette(prof, body.forward_kinematics(prof, r0, theta[i], 180.0), 180.0, (H, W))
                      for i in range(n)])
     valid = np.ones((H, W), bool)
-    both = register_sequence(sils, valid, m)
-    one = register_sequence(sils, valid, m, params={"model_phases": 1})
+    # the phases' mean as such: each track's own two ways in time averaged, not chosen by eq. 7
+    # (twoway.body_mean_only_where_it_fits: here one frame's hip 1.3 -> 3.2° off)
+    mean = {"two_way_mean_margin_px": None}
+    both = register_sequence(sils, valid, m, params=mean)
+    one = register_sequence(sils, valid, m, params={"model_phases": 1, **mean})
     (shift, m2), = list(shifted_models(m, 2))
-    other = register_sequence(sils, valid, m2, params={"model_phases": 1})
+    other = register_sequence(sils, valid, m2, params={"model_phases": 1, **mean})
     mean_theta = 0.5 * (one.theta + other.theta)
     mean_root = 0.5 * (one.root_uv + other.root_uv - shift)
     assert np.array_equal(both.theta[0], one.theta[0])  # the key frame is the model's own

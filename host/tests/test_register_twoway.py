@@ -215,3 +215,38 @@ def test_the_body_tracked_from_the_end_halves_a_pelvis_the_main_track_turned_too
     assert agree[1:].all()
     off = np.abs(mixed[3:9, hip] - truth[3:9, hip])
     assert off.max() < 4.0 and off.mean() < 3.5, off.round(1)  # 6° halved, give or take the tracker
+
+
+def test_a_whole_mean_pose_that_fits_worse_gives_way_to_the_track_that_fits():
+    # the main track's pelvis 8° off in a stretch, the other way's right: within the agreement,
+    # so averaged; the mean pose fits worse than the other-way pose and gives way to it, frame
+    # by frame, while frames where both tracks are one keep their (equal) mean
+    from poolcap.register.twoway import body_mean_only_where_it_fits
+
+    prof = body.RUNNING
+    n = 8
+    m, _ = template_model(prof, RUN)
+    rig = Rig.from_model(m)
+    r0, t0 = rig.rest_pose()
+    truth = np.repeat(t0[None], n, 0)
+    truth[:, [prof.index("thigh_r"), prof.index("shank_r")]] += 2.0 * np.arange(n)[:, None]
+    tr = Tracker(rig, (H, W))
+    roots = np.array([tr.joints(r0, truth[0])[rig.root]] * n)
+    sils = np.array([body.render_silhouette(prof, body.forward_kinematics(prof, roots[i], truth[i], 200.0), 200.0, (H, W))
+                     for i in range(n)])
+    hip = prof.index("hip")
+    main = truth.copy()
+    main[2:6, hip] += 8.0
+    valid_of = lambda i: np.ones((H, W), bool)
+    mean_root, mean_theta, agree = average_body_where_agreeing(roots, main, roots.copy(), truth.copy(),
+                                                               agree_deg=15.0, agree_px=6.0)
+    assert agree.all() and np.allclose(mean_theta[2:6, hip], truth[2:6, hip] + 4.0)
+    changed = body_mean_only_where_it_fits(tr, sils, valid_of, roots, main, roots.copy(), truth.copy(), mean_root,
+                                           mean_theta, agree, margin_px=0.0)
+    assert changed == 4
+    assert np.array_equal(mean_theta, truth) and np.array_equal(mean_root, roots)
+    # with the margin wide open, the mean stays
+    _, kept, _ = average_body_where_agreeing(roots, main, roots.copy(), truth.copy(), agree_deg=15.0, agree_px=6.0)
+    assert body_mean_only_where_it_fits(tr, sils, valid_of, roots, main, roots.copy(), truth.copy(), roots.copy(),
+                                        kept, agree, margin_px=1e9) == 0
+    assert np.allclose(kept[2:6, hip], truth[2:6, hip] + 4.0)

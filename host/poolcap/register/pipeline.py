@@ -106,13 +106,16 @@ def _two_way_body(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
     """The whole body tracked the other way in time as well (``TrackParams.two_way = "body"``),
     each frame the mean of the two poses where they agree (:mod:`.twoway`); the changed frames'
     statistics and eq. 7 recomputed, the CPU spread over the tracked frames."""
-    from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing, body_other_way
+    from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing, body_mean_only_where_it_fits, body_other_way
 
     t0 = time.process_time()
     other_root, other = body_other_way(eng, sils, valid_of, root, theta, k)
     new_root, new_theta, agree = average_body_where_agreeing(
         root, theta, other_root, other, eng.p.two_way_agree_deg, AGREE_HEIGHT_SHARE * eng.rig.model.height_px)
     agree[k] = False  # the key frame's pose is the model's own
+    if eng.p.two_way_mean_margin_px is not None:
+        body_mean_only_where_it_fits(eng, sils, valid_of, root, theta, other_root, other, new_root, new_theta, agree,
+                                     eng.p.two_way_mean_margin_px)
     for i in np.flatnonzero(agree):
         root[i], theta[i] = new_root[i], new_theta[i]
         stats[i], obj[i] = eng.measure(sils[i], valid_of(i), root[i], theta[i])

@@ -197,6 +197,34 @@ def poses_agree(root, theta, other_root, other, agree_deg: float, agree_px: floa
     return agree & np.all(np.isfinite(other_root), axis=1) & (np.hypot(*(other_root - root).T) < agree_px)
 
 
+def body_mean_only_where_it_fits(eng, sils, valid_of, root, theta, other_root, other, mean_root, mean_theta,
+                                 frames, margin_px: float) -> int:
+    """The whole-body form of :func:`mean_only_where_it_fits`: at each of ``frames`` the mean pose
+    (``mean_root``, ``mean_theta``, changed in place) is replaced by the main track's or the
+    other-way track's pose where eq. 7 of either, each at its own root, is lower than the mean's
+    by more than ``margin_px`` (ties keep the main track). Returns how many frames changed.
+
+    Measured (throw-away loops over the same code), mean RMSE over the renderings, mean alone ->
+    this at 0 px: three sprints hip 0.96 -> 0.85° (lowest ICC 0.969 -> 0.974), feet 1.76 / 2.73 ->
+    1.71 / 2.81°, shanks 0.71 / 0.86 -> 0.59 / 0.80°; three jogs hip 0.82 -> 0.84°, near foot 2.34
+    -> 1.80°, thighs and shanks 0.47-0.89 -> 0.50-0.79°; nine butterfly hip 1.58 -> 1.44°, trunk
+    0.71 -> 0.61°, forearm 1.34 -> 1.29°, hand 2.46 -> 2.65°. The mean gave way on 85-95 % of the
+    frames where the two agreed. Eq. 7 weighs the whole body, so a pose with better legs can bring
+    a worse pelvis: on an exact eight-frame rendering of a runner (test_register_phases.py) one
+    frame's hip went 1.3 -> 3.2° off, the RMS over the segments 0.62 -> 0.81°."""
+    changed = 0
+    for i in np.flatnonzero(frames):
+        e_main, = eng.objectives(sils[i], valid_of(i), root[i], theta[i])
+        e_other, = eng.objectives(sils[i], valid_of(i), other_root[i], other[i])
+        e_mean, = eng.objectives(sils[i], valid_of(i), mean_root[i], mean_theta[i])
+        if e_mean > min(e_main, e_other) + margin_px:
+            use_main = e_main <= e_other
+            mean_root[i] = root[i] if use_main else other_root[i]
+            mean_theta[i] = theta[i] if use_main else other[i]
+            changed += 1
+    return changed
+
+
 def average_body_where_agreeing(root, theta, other_root, other, agree_deg: float, agree_px: float):
     """Per frame the mean pose of the two tracks where they agree (:func:`poses_agree`); else the
     main track's pose. Returns (root, theta, which frames)."""
