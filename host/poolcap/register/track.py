@@ -477,6 +477,13 @@ class Tracker:
         sil, valid, cost, root_uv = self._frame(sil, valid, root_uv)
         return [self.objective(cost, root_uv, t) for t in thetas]
 
+    def objectives_at(self, sil, valid, poses) -> list[float]:
+        """Eq. 7 (minus |f|) of several poses of one frame, each ``(root_uv, theta)`` at its own
+        root, from one cost map: the roots lie a few pixels apart and the map's box (the
+        searches' reach plus 64 px, :meth:`_set_box`) covers them all."""
+        sil, valid, cost, _ = self._frame(sil, valid, poses[0][0])
+        return [self.objective(cost, np.asarray(r, float), t) for r, t in poses]
+
     def objective(self, cost, root_uv, theta) -> float:
         """Eq. 7 minus the constant |f| (pixels), over the whole model."""
         rig = self.rig
