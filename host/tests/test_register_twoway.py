@@ -187,20 +187,25 @@ def test_whole_poses_are_averaged_where_every_angle_and_the_root_agree():
 RUN = np.array([95, 84, -60, -100, -10, -110, -135, -45], float)
 
 
-def test_the_body_tracked_from_the_end_halves_a_pelvis_the_main_track_turned_too_far():
+def _runner_swinging_a_leg(n: int, tilt_deg: float = 0.0):
+    """A runner whose right leg swings 2° a frame and whose pelvis tilts by up to ``tilt_deg``
+    and back, rendered exactly: (profile, tracker, truth angles, roots, silhouettes)."""
     prof = body.RUNNING
-    n = 12
     m, _ = template_model(prof, RUN)
     rig = Rig.from_model(m)
     r0, t0 = rig.rest_pose()
     truth = np.repeat(t0[None], n, 0)
-    tilt = 6.0 * np.sin(np.linspace(0.0, np.pi, n))  # the pelvis tilts and back; the legs swing
-    truth[:, prof.index("hip")] += tilt
+    truth[:, prof.index("hip")] += tilt_deg * np.sin(np.linspace(0.0, np.pi, n))
     truth[:, [prof.index("thigh_r"), prof.index("shank_r")]] += 2.0 * np.arange(n)[:, None]
     tr = Tracker(rig, (H, W))
     roots = np.array([tr.joints(r0, truth[0])[rig.root]] * n)
     sils = np.array([body.render_silhouette(prof, body.forward_kinematics(prof, roots[i], truth[i], 200.0), 200.0, (H, W))
                      for i in range(n)])
+    return prof, tr, truth, roots, sils
+
+
+def test_the_body_tracked_from_the_end_halves_a_pelvis_the_main_track_turned_too_far():
+    prof, tr, truth, roots, sils = _runner_swinging_a_leg(12, tilt_deg=6.0)
     hip = prof.index("hip")
     main = truth.copy()
     main[3:9, hip] += 6.0  # the main track settled 6° off in the hip's flat valley
@@ -223,17 +228,7 @@ def test_a_whole_mean_pose_that_fits_worse_gives_way_to_the_track_that_fits():
     # by frame, while frames where both tracks are one keep their (equal) mean
     from poolcap.register.twoway import body_mean_only_where_it_fits
 
-    prof = body.RUNNING
-    n = 8
-    m, _ = template_model(prof, RUN)
-    rig = Rig.from_model(m)
-    r0, t0 = rig.rest_pose()
-    truth = np.repeat(t0[None], n, 0)
-    truth[:, [prof.index("thigh_r"), prof.index("shank_r")]] += 2.0 * np.arange(n)[:, None]
-    tr = Tracker(rig, (H, W))
-    roots = np.array([tr.joints(r0, truth[0])[rig.root]] * n)
-    sils = np.array([body.render_silhouette(prof, body.forward_kinematics(prof, roots[i], truth[i], 200.0), 200.0, (H, W))
-                     for i in range(n)])
+    prof, tr, truth, roots, sils = _runner_swinging_a_leg(8)
     hip = prof.index("hip")
     main = truth.copy()
     main[2:6, hip] += 8.0
