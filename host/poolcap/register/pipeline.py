@@ -104,8 +104,9 @@ def _two_way(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
 
 def _two_way_body(eng, sils, valid_of, k, root, theta, stats, obj, cpu) -> None:
     """The whole body tracked the other way in time as well (``TrackParams.two_way = "body"``),
-    each frame the mean of the two poses where they agree (:mod:`.twoway`); the changed frames'
-    statistics and eq. 7 recomputed, the CPU spread over the tracked frames."""
+    each frame the mean of the two poses where they agree, or the one of them eq. 7 prefers to the
+    mean (:mod:`.twoway`); the changed frames' statistics and eq. 7 recomputed, the CPU spread
+    over the tracked frames."""
     from .twoway import AGREE_HEIGHT_SHARE, average_body_where_agreeing, body_mean_only_where_it_fits, body_other_way
 
     t0 = time.process_time()

@@ -12,7 +12,8 @@ backward; the mean of the two tracks cancels most of the lag (zero phase, as ``f
 So after the main pass the arm alone is tracked from the sequence's ends toward the key frame
 (:meth:`.track.Tracker.fit_limbs`: the same chain searches as a frame's sweeps, the rest of the
 body held at the main track), and where a segment's two angles agree within ``agree_deg`` the
-registration takes their mean. Where they disagree more, one track lost the arm: it is taken
+registration takes their mean, unless eq. 7 prefers one of the two tracks to it (``MEAN_MARGIN_PX``:
+on most frames it does). Where they disagree more, one track lost the arm: it is taken
 whole from the other-way track where eq. 7 prefers that by ``gain_px`` (the lost-limb search's
 own margin), both poses have it mostly under water and it does not lie on the other arm; else
 the main track stays (it has the lost-limb search, the other-way track has not).
