@@ -142,6 +142,15 @@ def combine(eng, sils, valid_of, root: np.ndarray, theta: np.ndarray, other: np.
     return out
 
 
+def track_preferred_to_mean(e_main: float, e_other: float, e_mean: float, margin_px: float) -> int | None:
+    """Which track replaces the two tracks' mean, by eq. 7 of the three poses: 0 the main track,
+    1 the other-way one (ties go to the main track), None where the mean fits within
+    ``margin_px`` of the better of them."""
+    if e_mean > min(e_main, e_other) + margin_px:
+        return 0 if e_main <= e_other else 1
+    return None
+
+
 def mean_only_where_it_fits(eng, sils, valid_of, root, theta, other, out, top: int, margin_px: float) -> int:
     """In ``out`` (F, S, changed in place), the limb ``top`` where it holds the two tracks' mean:
     replaced by the main track's (``theta``) or the other-way track's limb where eq. 7 at the mean
@@ -157,8 +166,9 @@ def mean_only_where_it_fits(eng, sils, valid_of, root, theta, other, out, top: i
         main, alt, mean = theta[i].copy(), theta[i].copy(), theta[i].copy()
         alt[limb], mean[limb] = other[i, limb], mean_limb
         e_main, e_alt, e_mean = eng.objectives(sils[i], valid_of(i), root[i], main, alt, mean)
-        if e_mean > min(e_main, e_alt) + margin_px:
-            out[i, limb] = (main if e_main <= e_alt else alt)[limb]
+        pick = track_preferred_to_mean(e_main, e_alt, e_mean, margin_px)
+        if pick is not None:
+            out[i, limb] = (main, alt)[pick][limb]
             changed += 1
     return changed
 
@@ -218,10 +228,9 @@ def body_mean_only_where_it_fits(eng, sils, valid_of, root, theta, other_root, o
     for i in np.flatnonzero(frames):
         e_main, e_other, e_mean = eng.objectives_at(
             sils[i], valid_of(i), [(root[i], theta[i]), (other_root[i], other[i]), (mean_root[i], mean_theta[i])])
-        if e_mean > min(e_main, e_other) + margin_px:
-            use_main = e_main <= e_other
-            mean_root[i] = root[i] if use_main else other_root[i]
-            mean_theta[i] = theta[i] if use_main else other[i]
+        pick = track_preferred_to_mean(e_main, e_other, e_mean, margin_px)
+        if pick is not None:
+            mean_root[i], mean_theta[i] = ((root[i], theta[i]), (other_root[i], other[i]))[pick]
             changed += 1
     return changed
 
